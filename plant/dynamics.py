@@ -1,0 +1,164 @@
+"""The plant's physics, as validated pure functions: AB forward dynamics, state derivative, RK4 step (Ch. 2, 4.1).
+
+Every function checks its arguments (shape, finiteness, sign) and raises a `ValueError` naming the argument;
+the arithmetic is in the compiled `plant.kernels`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from plant import kernels
+from plant.model import Model
+from plant.payload import NO_PAYLOAD, Payload, Uncertainty
+
+DT_US = 2500                     # control period, µs (400 Hz)
+
+
+def check_array(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
+    """`value` as a float64 array of `shape`, or a ValueError naming `name`."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected numbers of shape {shape}, got {value!r}") from exc
+    if a.shape != shape:
+        raise ValueError(f"{name}: expected shape {shape}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: contains non-finite values {a.tolist()}")
+    return a
+
+
+def _check_quat(name: str, value: object) -> np.ndarray:
+    qt = check_array(name, value, (4,))
+    nq = float(np.linalg.norm(qt))
+    if abs(nq - 1.0) > 1e-6:
+        raise ValueError(f"{name}: not a unit quaternion (norm {nq:.9f})")
+    return qt
+
+
+def _payload_inertia(model: Model, payload: Payload | np.ndarray | None) -> np.ndarray:
+    if payload is None:
+        return NO_PAYLOAD
+    if isinstance(payload, Payload):
+        return payload.spatial_inertia(model)
+    return check_array("payload", payload, (6, 6))
+
+
+@dataclass(frozen=True, slots=True)
+class ABResult:
+    """Output of the AB forward dynamics, body frame."""
+
+    w_dot: np.ndarray        # (3,) rad/s^2
+    a_lin: np.ndarray        # (3,) classical acceleration of the body origin, m/s^2, body frame (v_dot_B + w x v_B)
+    q_ddot: np.ndarray       # (N,) rad/s^2
+    I_star0: np.ndarray      # (6, 6) articulated inertia of the base, Eq. (2.29)
+    beta_star0: np.ndarray   # (6,) bias force of the base, Eq. (2.30); beta*part = beta_star0[:3]
+
+
+def ab_forward(model: Model, quat: np.ndarray, w_B: np.ndarray, q: np.ndarray, q_dot: np.ndarray,
+               tau: np.ndarray, f0: np.ndarray, payload: Payload | np.ndarray | None = None) -> ABResult:
+    """Accelerations of base and joints, with I*_0 and beta*_0. Thesis Eqs. (2.19)-(2.37).
+
+    quat: attitude [w,x,y,z] body -> world (sets gravity in the body, Eq. 2.19); w_B: body rate (rad/s, body);
+    q, q_dot, tau: joint angles (rad), rates (rad/s) and torques (N m); f0: body wrench [Mx, My, Mz, Fx, Fy, Fz]
+    (N m, N, body; Eq. 2.33 is [M - Ga; 0, 0, T]); payload: held at the end effector (None: nothing).
+    """
+    n = model.n_links
+    qt = _check_quat("quat", quat)
+    w = check_array("w_B", w_B, (3,))
+    qa = check_array("q", q, (n,))
+    qd = check_array("q_dot", q_dot, (n,))
+    ta = check_array("tau", tau, (n,))
+    f = check_array("f0", f0, (6,))
+    Ip = _payload_inertia(model, payload)
+    R = np.empty((3, 3))
+    kernels.quat_to_R(qt, R)
+    g_B = -model.g * R[2, :]
+    a0, qdd, Is, bs = np.empty(6), np.empty(n), np.empty((6, 6)), np.empty(6)
+    kernels.ab_kernel(model.inertia6, model.link_R0, model.link_p, Ip, w, g_B, qa, qd, ta, f, a0, qdd, Is, bs)
+    return ABResult(a0[:3], a0[3:], qdd, Is, bs)
+
+
+def _check_state(model: Model, x: object) -> np.ndarray:
+    xa = check_array("x", x, (kernels.state_size(model.n_links),))
+    _check_quat("x[quat]", xa[kernels.QUAT:kernels.QUAT + 4])
+    return xa
+
+
+def derivative(model: Model, x: np.ndarray, omega_c: np.ndarray, tau_c: np.ndarray,
+               delta: np.ndarray | None = None, payload: Payload | np.ndarray | None = None) -> np.ndarray:
+    """State derivative with the given (unclipped) commands. Eqs. (2.37)-(2.44), (4.1), (4.2)."""
+    xa = _check_state(model, x)
+    wc = np.clip(check_array("omega_c", omega_c, (4,)), 0.0, model.omega_max)
+    tc = np.clip(check_array("tau_c", tau_c, (model.n_links,)), -model.tau_max, model.tau_max)
+    d = np.zeros(3) if delta is None else check_array("delta", delta, (3,))
+    out = np.empty_like(xa)
+    kernels.deriv_kernel(model.inertia6, model.link_R0, model.link_p, _payload_inertia(model, payload),
+                         model.rotor, model.arm_act, model.g, xa, wc, tc, d, out)
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class StepResult:
+    """One plant step: the new state and what happened on the way."""
+
+    x: np.ndarray
+    contact: bool            # the base is on the ground
+    sat_rotor: int           # rotor commands clipped to [0, omega_max] this step
+    sat_joint: int           # joint torque commands clipped to [-tau_max, tau_max] this step
+
+
+def step(model: Model, x: np.ndarray, omega_c: np.ndarray, tau_c: np.ndarray, t_us: int,
+         dt_us: int = DT_US, delta: Uncertainty | None = None, payload: Payload | np.ndarray | None = None,
+         ground: bool = True) -> StepResult:
+    """Advance the state by one fixed RK4 step of dt_us with the commands held (zero-order hold).
+
+    t_us: simulated time at the start of the step (integer µs; t = t_us * 1e-6 everywhere). delta(t): additive
+    body moment (N m), evaluated at t, t + dt/2 and t + dt. Commands outside [0, omega_max] and
+    [-tau_max, tau_max] are clipped and counted (a physical saturation).
+    """
+    xa = _check_state(model, x)
+    if not isinstance(t_us, (int, np.integer)) or t_us < 0:
+        raise ValueError(f"t_us: expected a non-negative integer count of µs, got {t_us!r}")
+    if not isinstance(dt_us, (int, np.integer)) or dt_us <= 0 or dt_us % 2:
+        raise ValueError(f"dt_us: expected a positive even integer count of µs, got {dt_us!r}")
+    wc = check_array("omega_c", omega_c, (4,))
+    tc = check_array("tau_c", tau_c, (model.n_links,))
+    sat_r = int(np.count_nonzero((wc < 0.0) | (wc > model.omega_max)))
+    sat_j = int(np.count_nonzero(np.abs(tc) > model.tau_max))
+    wc = np.clip(wc, 0.0, model.omega_max)
+    tc = np.clip(tc, -model.tau_max, model.tau_max)
+    d3 = np.zeros((3, 3))
+    if delta is not None:
+        for k, tk in enumerate((t_us, t_us + dt_us // 2, t_us + dt_us)):
+            d3[k] = check_array("delta(t)", delta(tk * 1e-6), (3,))
+    out = np.empty_like(xa)
+    contact = kernels.rk4_kernel(model.inertia6, model.link_R0, model.link_p, _payload_inertia(model, payload),
+                                 model.rotor, model.arm_act, model.g, model.gear_h, ground, xa, wc, tc, d3,
+                                 dt_us * 1e-6, out)
+    return StepResult(out, bool(contact), sat_r, sat_j)
+
+
+def mixer(model: Model, omega: np.ndarray) -> np.ndarray:
+    """[Mx, My, Mz, T] (N m, N, body) from rotor speeds (rad/s). Thesis Eqs. (2.41)-(2.44)."""
+    w = check_array("omega", omega, (4,))
+    out = np.empty(4)
+    kernels.mixer(model.rotor, w, out)
+    return out
+
+
+def mixer_inverse(model: Model, wrench: np.ndarray) -> tuple[np.ndarray, int]:
+    """Rotor speed commands (rad/s) for [Mx, My, Mz, T], clipped to [0, omega_max]; and the clip count."""
+    wr = check_array("wrench", wrench, (4,))
+    out = np.empty(4)
+    n = kernels.mixer_inverse(model.rotor, wr, out)
+    return out, int(n)
+
+
+def gyro_torque(model: Model, w_B: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """Gyroscopic torque Ga (N m, body) of Eq. (2.40)."""
+    out = np.empty(3)
+    kernels.gyro_torque(model.rotor, check_array("w_B", w_B, (3,)), check_array("omega", omega, (4,)), out)
+    return out
