@@ -162,3 +162,39 @@ def gyro_torque(model: Model, w_B: np.ndarray, omega: np.ndarray) -> np.ndarray:
     out = np.empty(3)
     kernels.gyro_torque(model.rotor, check_array("w_B", w_B, (3,)), check_array("omega", omega, (4,)), out)
     return out
+
+
+def arm_points(model: Model, q: np.ndarray, payload_offset: np.ndarray | None = None) -> np.ndarray:
+    """Positions (m, body frame) of the joint origins and the end effector: (N+1, 3), row 0 is joint 1.
+
+    Forward kinematics with iR(i-1) of Eqs. (2.14)-(2.15): the link-1 axis in body coordinates is
+    [0, sin q1, -cos q1], so q = 0 hangs down (-z_b) and q1 = +90 deg points to the body's left (+y_b).
+    """
+    n = model.n_links
+    qa = check_array("q", q, (n,))
+    pts = np.zeros((n + 1, 3))
+    R_0i = np.eye(3)                       # link-i coordinates -> body coordinates
+    origin = np.zeros(3)
+    for i in range(n):
+        c, s = np.cos(qa[i]), np.sin(qa[i])
+        C = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+        origin = origin + R_0i @ model.link_p[i]
+        R_0i = R_0i @ (C @ model.link_R0[i]).T
+        pts[i] = origin
+    pts[n] = origin + R_0i @ np.array([model.link_length[-1], 0.0, 0.0])
+    return pts
+
+
+def warm() -> None:
+    """Compile (or load from cache) the plant kernels with the argument types the hot path uses."""
+    from plant.model import default_model
+    from plant.state import initial_state
+
+    model = default_model()
+    x = initial_state(model)
+    step(model, x, np.full(4, model.omega_hover), np.zeros(model.n_links), 0)
+    derivative(model, x, np.zeros(4), np.zeros(model.n_links))
+    ab_forward(model, x[kernels.QUAT:kernels.QUAT + 4], np.zeros(3), np.zeros(2), np.zeros(2), np.zeros(2),
+               np.zeros(6))
+    mixer_inverse(model, np.zeros(4))
+    gyro_torque(model, np.zeros(3), np.zeros(4))
