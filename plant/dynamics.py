@@ -126,19 +126,53 @@ def step(model: Model, x: np.ndarray, omega_c: np.ndarray, tau_c: np.ndarray, t_
         raise ValueError(f"dt_us: expected a positive even integer count of µs, got {dt_us!r}")
     wc = check_array("omega_c", omega_c, (4,))
     tc = check_array("tau_c", tau_c, (model.n_links,))
-    sat_r = int(np.count_nonzero((wc < 0.0) | (wc > model.omega_max)))
-    sat_j = int(np.count_nonzero(np.abs(tc) > model.tau_max))
-    wc = np.clip(wc, 0.0, model.omega_max)
-    tc = np.clip(tc, -model.tau_max, model.tau_max)
     d3 = np.zeros((3, 3))
     if delta is not None:
         for k, tk in enumerate((t_us, t_us + dt_us // 2, t_us + dt_us)):
             d3[k] = check_array("delta(t)", delta(tk * 1e-6), (3,))
+    return _advance(model, xa, wc, tc, d3, dt_us, _payload_inertia(model, payload), ground)
+
+
+def _advance(model: Model, xa: np.ndarray, wc: np.ndarray, tc: np.ndarray, d3: np.ndarray, dt_us: int,
+             I_pay: np.ndarray, ground: bool) -> StepResult:
+    """The arithmetic of `step` on checked arguments: count and clip the commands, one RK4 step."""
+    sat_r = int(np.count_nonzero((wc < 0.0) | (wc > model.omega_max)))
+    sat_j = int(np.count_nonzero(np.abs(tc) > model.tau_max))
+    wc = np.clip(wc, 0.0, model.omega_max)
+    tc = np.clip(tc, -model.tau_max, model.tau_max)
     out = np.empty_like(xa)
-    contact = kernels.rk4_kernel(model.inertia6, model.link_R0, model.link_p, _payload_inertia(model, payload),
-                                 model.rotor, model.arm_act, model.g, model.gear_h, ground, xa, wc, tc, d3,
-                                 dt_us * 1e-6, out)
+    contact = kernels.rk4_kernel(model.inertia6, model.link_R0, model.link_p, I_pay, model.rotor,
+                                 model.arm_act, model.g, model.gear_h, ground, xa, wc, tc, d3, dt_us * 1e-6, out)
     return StepResult(out, bool(contact), sat_r, sat_j)
+
+
+class Plant:
+    """The hot path of `step` for one run: model, uncertainty and ground checked once, then no checks per step.
+
+    `Plant(model, delta, ground).step(x, omega_c, tau_c, t_us, payload_inertia)` returns exactly what
+    `step(model, x, omega_c, tau_c, t_us, delta=delta, payload=payload_inertia, ground=ground)` returns for valid
+    arguments (they share `_advance`); it trusts its caller to pass a valid state and float64 command arrays.
+    """
+
+    def __init__(self, model: Model, delta: Uncertainty | None = None, ground: bool = True,
+                 dt_us: int = DT_US) -> None:
+        if not isinstance(dt_us, (int, np.integer)) or dt_us <= 0 or dt_us % 2:
+            raise ValueError(f"dt_us: expected a positive even integer count of µs, got {dt_us!r}")
+        self.model = model
+        self.delta = delta
+        self.ground = bool(ground)
+        self.dt_us = int(dt_us)
+
+    def step(self, x: np.ndarray, omega_c: np.ndarray, tau_c: np.ndarray, t_us: int,
+             payload_inertia: np.ndarray = NO_PAYLOAD) -> StepResult:
+        """One RK4 step from t_us with the commands held (see `step`)."""
+        d3 = np.zeros((3, 3))
+        if self.delta is not None:
+            h = self.dt_us // 2
+            d3[0] = self.delta(t_us * 1e-6)
+            d3[1] = self.delta((t_us + h) * 1e-6)
+            d3[2] = self.delta((t_us + self.dt_us) * 1e-6)
+        return _advance(self.model, x, omega_c, tau_c, d3, self.dt_us, payload_inertia, self.ground)
 
 
 def mixer(model: Model, omega: np.ndarray) -> np.ndarray:

@@ -1,0 +1,285 @@
+"""The control core's entry point: one pure `step(state, gains, meas, target)` per 2.5 ms (thesis Ch. 3).
+
+Both the fcu process shell and the in-process path (`gcs.sim`) call `step` (or the thin `Controller` holder)
+once per control step with the `plant.hil.CoreMeasurement` of that step. The arithmetic is in `fcu.kernels`.
+
+Targets (`Target`), in the thesis' frames (radians):
+- `euler` is the raw attitude command (phi, theta, psi). With `filtered=True` (ground-tool targets, the thesis'
+  phi2/phi3) it passes through the first-order command filter of time constant SMC_TAU_F, which starts at the
+  measured attitude on the first step after a reset, is discretised exactly and supplies varphi_c_dot =
+  (raw - filtered)/tau_f and varphi_c_ddot = -varphi_c_dot/tau_f. With `filtered=False` (the thesis' phi1) the
+  command is used as given, with the analytic `euler_dot` and `euler_ddot` (zeros if not given).
+- `thrust`: None means "no thrust in the target": hold altitude (ALT_HOLD = 1, altitude captured when the hold
+  engages) or fly the thesis' open-loop trim T = m g / max(cos phi cos theta, ALT_COS_MIN) (ALT_HOLD = 0). A number
+  in [0, 1] is the collective thrust as a fraction of the maximum 4 b omega_max^2.
+- `q`, `q_dot`: joint targets (rad, clipped to +-ARM_QMAX) and their rates (rad/s, for the D term of Eq. 3.32).
+- `gripper`: passed through to the plant (controls[6]).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fcu import kernels as K
+from fcu.params import Gains
+from plant.dynamics import DT_US
+from plant.hil import TAU_MAX, CoreMeasurement
+from plant.model import Model, default_model
+
+DT = DT_US * 1e-6                # s, the control period
+
+_ZERO3 = np.zeros(3)
+_ZERO3.setflags(write=False)
+
+
+@dataclass(frozen=True)
+class Target:
+    """What the vehicle is asked to do at one control step (thesis frames, SI; see the module docstring)."""
+
+    euler: np.ndarray                          # rad, raw attitude command (phi, theta, psi)
+    filtered: bool = True
+    euler_dot: np.ndarray | None = None        # rad/s, used only when not filtered
+    euler_ddot: np.ndarray | None = None       # rad/s^2, used only when not filtered
+    thrust: float | None = None                # fraction of the maximum thrust, or None (hold / trim)
+    q: np.ndarray = field(default_factory=lambda: np.zeros(2))       # rad
+    q_dot: np.ndarray = field(default_factory=lambda: np.zeros(2))   # rad/s
+    gripper: bool = False
+
+    def packed(self) -> np.ndarray:
+        """The kernel's target vector."""
+        n = len(self.q)
+        t = np.empty(K.target_size(n))
+        t[K.T_PHI:K.T_PHI + 3] = self.euler
+        t[K.T_PHID:K.T_PHID + 3] = _ZERO3 if self.euler_dot is None else self.euler_dot
+        t[K.T_PHIDD:K.T_PHIDD + 3] = _ZERO3 if self.euler_ddot is None else self.euler_ddot
+        t[K.T_FILT] = 1.0 if self.filtered else 0.0
+        t[K.T_THR] = np.nan if self.thrust is None else self.thrust
+        t[K.T_Q:K.T_Q + n] = self.q
+        t[K.T_Q + n:K.T_Q + 2 * n] = self.q_dot
+        return t
+
+
+def level_target(n_links: int = 2) -> Target:
+    """The start-up target: level attitude (filtered), hold altitude, arm at q = 0 (spec/wire.md)."""
+    return Target(euler=np.zeros(3), q=np.zeros(n_links), q_dot=np.zeros(n_links))
+
+
+@dataclass(frozen=True)
+class ControllerState:
+    """What the controller carries from one step to the next: integrals, command filter, NN weights, hold.
+
+    `x` is the packed vector (layout in `fcu.kernels`, S_*); the properties are readable copies.
+    """
+
+    x: np.ndarray
+
+    @property
+    def int_e1(self) -> np.ndarray:
+        return self.x[K.S_INT_E1:K.S_INT_E1 + 3].copy()
+
+    @property
+    def int_e2(self) -> np.ndarray:
+        return self.x[K.S_INT_E2:K.S_INT_E2 + 3].copy()
+
+    @property
+    def euler_filtered(self) -> np.ndarray:
+        return self.x[K.S_PHIF:K.S_PHIF + 3].copy()
+
+    @property
+    def W(self) -> np.ndarray:
+        return self.x[K.S_W:K.S_W + 12].reshape(4, 3).copy()
+
+    @property
+    def V(self) -> np.ndarray:
+        return self.x[K.S_V:K.S_V + 21].reshape(7, 3).copy()
+
+    @property
+    def fallback(self) -> bool:
+        return bool(self.x[K.S_FALLBACK] >= 0.5)
+
+    @property
+    def int_q(self) -> np.ndarray:
+        return self.x[K.S_INT_Q:].copy()
+
+    @property
+    def steps(self) -> int:
+        return int(self.x[K.S_STEPS])
+
+
+def initial_state(n_links: int = 2) -> ControllerState:
+    """The state after a reset: integrals zero, filter uninitialised, NN off (weights set at switch-on)."""
+    x = np.zeros(K.state_size(n_links))
+    return ControllerState(x)
+
+
+@dataclass(frozen=True)
+class Output:
+    """What the controller commands: rotor speeds (rad/s, 4), joint torques (N m), gripper."""
+
+    omega_c: np.ndarray
+    tau_c: np.ndarray
+    gripper: bool
+
+
+@dataclass(frozen=True)
+class Diag:
+    """Diagnostics of one step (packed vector `d`, layout in `fcu.kernels`, D_*)."""
+
+    d: np.ndarray
+
+    def _v(self, k: int) -> np.ndarray:
+        return self.d[k:k + 3].copy()
+
+    @property
+    def sigma1(self) -> np.ndarray:
+        return self._v(K.D_SIGMA1)
+
+    @property
+    def sigma2(self) -> np.ndarray:
+        return self._v(K.D_SIGMA2)
+
+    @property
+    def Omega_c(self) -> np.ndarray:
+        """Body-rate command, rad/s, Eq. (3.16)."""
+        return self._v(K.D_OMEGA_C)
+
+    @property
+    def Omega_c_dot(self) -> np.ndarray:
+        return self._v(K.D_OMEGA_C_DOT)
+
+    @property
+    def e1(self) -> np.ndarray:
+        """Euler error against the (filtered) command used, rad."""
+        return self._v(K.D_E1)
+
+    @property
+    def e2(self) -> np.ndarray:
+        return self._v(K.D_E2)
+
+    @property
+    def euler_c(self) -> np.ndarray:
+        """The attitude command the loops tracked this step (after the filter), rad."""
+        return self._v(K.D_PHI_C)
+
+    @property
+    def u_baseline(self) -> np.ndarray:
+        """Baseline moment u of Eq. (3.24), N m, body."""
+        return self._v(K.D_U)
+
+    @property
+    def nn_delta(self) -> np.ndarray:
+        """The NN's estimate of the moment uncertainty Delta, W^T A(V^T X), N m, body (thesis frame)."""
+        return self._v(K.D_NN)
+
+    @property
+    def thrust(self) -> float:
+        return float(self.d[K.D_THRUST])
+
+    @property
+    def W_norm(self) -> float:
+        return float(self.d[K.D_WNORM])
+
+    @property
+    def V_norm(self) -> float:
+        return float(self.d[K.D_VNORM])
+
+    @property
+    def sat_rotor(self) -> int:
+        """Rotor commands clipped by the mixer (omega^2 < 0 or omega > omega_max) this step."""
+        return int(self.d[K.D_SAT_ROTOR])
+
+    @property
+    def sat_joint(self) -> int:
+        return int(self.d[K.D_SAT_JOINT])
+
+    @property
+    def projections(self) -> int:
+        """How many weight matrices the Assumption-4 projection had to scale back this step."""
+        return int(self.d[K.D_PROJ])
+
+    @property
+    def fallback(self) -> bool:
+        """The NN went non-finite and the baseline is flying (latched until reset or NN_ENABLE toggles)."""
+        return bool(self.d[K.D_FALLBACK] >= 0.5)
+
+    @property
+    def nn_active(self) -> bool:
+        return bool(self.d[K.D_NN_ON] >= 0.5)
+
+    @property
+    def nonfinite(self) -> bool:
+        """A non-finite baseline moment or joint torque was replaced by zero this step."""
+        return bool(self.d[K.D_NONFINITE] >= 0.5)
+
+
+@dataclass(frozen=True)
+class Nominal:
+    """The fcu's own nominal model: the plant's AB model without payload, and the constants the laws use."""
+
+    model: Model
+    I0: np.ndarray                 # kg m^2, I0 = I_b (Assumption 1)
+    I0inv: np.ndarray
+
+    @staticmethod
+    def of(model: Model) -> Nominal:
+        I0 = np.array(model.I_b, dtype=float)
+        return Nominal(model, I0, np.linalg.inv(I0))
+
+
+_DEFAULT_NOMINAL: Nominal | None = None
+
+
+def default_nominal() -> Nominal:
+    """The nominal model of the thesis' vehicle (built once)."""
+    global _DEFAULT_NOMINAL
+    if _DEFAULT_NOMINAL is None:
+        _DEFAULT_NOMINAL = Nominal.of(default_model())
+    return _DEFAULT_NOMINAL
+
+
+def pack_measurement(meas: CoreMeasurement) -> np.ndarray:
+    """The kernel's measurement vector."""
+    return np.concatenate((meas.quat, meas.w_B, meas.p_W, meas.v_W, meas.q, meas.q_dot, meas.tau))
+
+
+def step(state: ControllerState, gains: Gains, meas: CoreMeasurement, target: Target,
+         nominal: Nominal | None = None, dt: float = DT) -> tuple[ControllerState, Output, Diag]:
+    """One control step: (new state, rotor speed and joint torque commands, diagnostics). Thesis Ch. 3.
+
+    Outer loop Eqs. (3.9)-(3.16), inner loop (3.17)-(3.24) with beta*part from the nominal AB model fed with the
+    measured state and delivered joint torques, NN (3.38)-(3.44) when NN_ENABLE, arm PID (3.32), thrust
+    (trim / hold / fraction), mixer inverse of (2.41)-(2.44). Pure: no I/O, no clock; `state` is not modified.
+    """
+    nom = nominal or default_nominal()
+    m = nom.model
+    n = m.n_links
+    s_out = np.empty_like(state.x)
+    out = np.empty(4 + n)
+    diag = np.empty(K.DIAG_SIZE)
+    K.control_kernel(gains.packed, gains.V0, m.inertia6, m.link_R0, m.link_p, m.rotor, TAU_MAX, nom.I0,
+                     nom.I0inv, m.m_total, m.g, dt, state.x, pack_measurement(meas), target.packed(),
+                     s_out, out, diag)
+    return ControllerState(s_out), Output(out[:4], out[4:], bool(target.gripper)), Diag(diag)
+
+
+class Controller:
+    """A thin holder of the controller state for process shells: `step(meas, target)`, `reset()`.
+
+    `gains` may be replaced between steps (a PARAM_SET takes effect at the next step).
+    """
+
+    def __init__(self, gains: Gains, nominal: Nominal | None = None) -> None:
+        self.gains = gains
+        self.nominal = nominal or default_nominal()
+        self.state = initial_state(self.nominal.model.n_links)
+
+    def reset(self) -> None:
+        """Forget integrals, filter, NN weights and the altitude reference (a restarted plant)."""
+        self.state = initial_state(self.nominal.model.n_links)
+
+    def step(self, meas: CoreMeasurement, target: Target) -> tuple[Output, Diag]:
+        """One control step; keeps the new state."""
+        self.state, out, diag = step(self.state, self.gains, meas, target, self.nominal)
+        return out, diag

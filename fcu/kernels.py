@@ -1,0 +1,429 @@
+"""Compiled control core: cascaded sliding-mode attitude control, adaptive NN, arm PID, thrust (thesis Ch. 3).
+
+One call computes one control step. Plain arrays only (numba, on-disk cache); the typed, documented interface
+is `fcu.controller`. Symbols (thesis frames: world z up, body z up):
+
+| symbol | meaning | unit | equation |
+|---|---|---|---|
+| varphi, varphi_c | Euler angles (phi, theta, psi), their command | rad | 3.9 |
+| e1, sigma1 | Euler error (yaw wrapped), outer sliding variable e1 + Lambda1 int e1 | rad | 3.9, 3.13 |
+| Omega_c | body-rate command Q^-1 [varphi_c_dot - Lambda1 e1 - Kp1 sigma1 - Ks1 sat(sigma1)] | rad/s | 3.16 |
+| Omega_c_dot | its analytic derivative d/dt(Q^-1) r + Q^-1 r_dot | rad/s^2 | (3.16) differentiated |
+| e2, sigma2 | body-rate error, inner sliding variable e2 + Lambda2 int e2 | rad/s | 3.17, 3.21 |
+| u | I0 [Omega_c_dot - Lambda2 e2 - Kp2 sigma2 - Ks2 sat(sigma2)] - beta*part | N m | 3.24 |
+| beta*part | upper three elements of beta*_0 of the nominal AB model (no payload) | N m | 2.30, 3.2 |
+| X, A, W, V | NN input [1, Omega, Omega_c], hidden [1, A(V^T X)], weights (4x3), (7x3) | - | 3.38-3.40 |
+| u_NN | u - W^T A(V^T X) | N m | 3.43 |
+| u_arm | -Kp q~ - Kd q~_dot - Ki int q~ + zeta0 | N m | 3.32 |
+| sat | (2/pi) atan(sigma/eps), replaces sign() | - | Sec. 4.1 |
+
+Departures and approximations, each on purpose: sign() -> atan (Sec. 4.1, against chattering); I*_0 part ~ I0
+(Assumption 1) and no gyroscopic compensation (Assumption 2), as the thesis; the leakage term of Eq. (3.44) is
+subtracted on both weights (the transcript's "+kappa gamma W" is a sign slip: added, it diverges); "- -Kp1" in
+Eq. (3.16) is a misprint for "- Kp1".
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from plant.kernels import ab_kernel, mixer_inverse
+
+# --- gain vector (packed once per Gains by `pack_gains`) --------------------------------------------------------
+G_LAM1, G_KP1, G_KS1, G_LAM2, G_KP2, G_KS2 = 0, 3, 6, 9, 12, 15
+G_EPS, G_TAUF = 18, 19
+G_NN_EN, G_GW, G_GV, G_KAPPA, G_WMAX, G_VMAX = 20, 21, 22, 23, 24, 25
+G_ALT_HOLD, G_COS_MIN, G_KPZ, G_KPVZ, G_KIVZ, G_VZMAX, G_ACCMAX = 26, 27, 28, 29, 30, 31, 32
+G_QMAX = 33
+G_ARM = 34                    # then Kp(n), Ki(n), Kd(n), zeta0(n)
+
+# --- controller state vector --------------------------------------------------------------------------------
+S_INT_E1, S_INT_E2, S_PHIF, S_FINIT = 0, 3, 6, 9
+S_W = 10                      # 4x3, row-major
+S_V = 22                      # 7x3, row-major
+S_NN_ON, S_FALLBACK, S_ZREF, S_INT_VZ, S_ALT_INIT, S_STEPS = 43, 44, 45, 46, 47, 48
+S_INT_Q = 49                  # then n
+
+
+def state_size(n: int) -> int:
+    """Length of the controller state vector for an n-link arm."""
+    return S_INT_Q + n
+
+
+# --- measurement vector: quat 4, w_B 3, p_W 3, v_W 3, q n, q_dot n, tau n -----------------------------------
+M_QUAT, M_W, M_P, M_V, M_Q = 0, 4, 7, 10, 13
+
+
+def meas_size(n: int) -> int:
+    """Length of the packed measurement for an n-link arm."""
+    return M_Q + 3 * n
+
+
+# --- target vector: varphi 3, varphi_dot 3, varphi_ddot 3, filtered, thrust (NaN: none), q_c n, q_c_dot n -----
+T_PHI, T_PHID, T_PHIDD, T_FILT, T_THR, T_Q = 0, 3, 6, 9, 10, 11
+
+
+def target_size(n: int) -> int:
+    """Length of the packed target for an n-link arm."""
+    return T_Q + 2 * n
+
+
+# --- diagnostics vector ------------------------------------------------------------------------------------
+D_SIGMA1, D_SIGMA2, D_OMEGA_C, D_E1, D_U, D_NN, D_E2, D_OMEGA_C_DOT, D_PHI_C = 0, 3, 6, 9, 12, 15, 18, 21, 24
+D_THRUST, D_WNORM, D_VNORM, D_SAT_ROTOR, D_SAT_JOINT, D_PROJ, D_FALLBACK, D_NN_ON, D_NONFINITE = (
+    27, 28, 29, 30, 31, 32, 33, 34, 35)
+DIAG_SIZE = 36
+
+
+def pack_gains(g) -> np.ndarray:  # noqa: ANN001 - fcu.params.Gains (circular import)
+    """The kernel's gain vector for a `fcu.params.Gains`."""
+    n = g.arm.Kp.size
+    G = np.zeros(G_ARM + 4 * n)
+    G[G_LAM1:G_LAM1 + 3] = g.smc.Lambda1
+    G[G_KP1:G_KP1 + 3] = g.smc.Kp1
+    G[G_KS1:G_KS1 + 3] = g.smc.Ks1
+    G[G_LAM2:G_LAM2 + 3] = g.smc.Lambda2
+    G[G_KP2:G_KP2 + 3] = g.smc.Kp2
+    G[G_KS2:G_KS2 + 3] = g.smc.Ks2
+    G[G_EPS], G[G_TAUF] = g.smc.eps, g.smc.tau_f
+    G[G_NN_EN] = 1.0 if g.nn.enable else 0.0
+    G[G_GW], G[G_GV], G[G_KAPPA], G[G_WMAX], G[G_VMAX] = g.nn.gamma_w, g.nn.gamma_v, g.nn.kappa, g.nn.W_max, \
+        g.nn.V_max
+    G[G_ALT_HOLD] = 1.0 if g.alt.hold else 0.0
+    G[G_COS_MIN], G[G_KPZ], G[G_KPVZ], G[G_KIVZ] = g.alt.cos_min, g.alt.Kp_z, g.alt.Kp_vz, g.alt.Ki_vz
+    G[G_VZMAX], G[G_ACCMAX] = g.alt.vz_max, g.alt.acc_max
+    G[G_QMAX] = g.arm.q_max
+    for k, a in enumerate((g.arm.Kp, g.arm.Ki, g.arm.Kd, g.arm.zeta0)):
+        G[G_ARM + k * n:G_ARM + (k + 1) * n] = a
+    G.setflags(write=False)
+    return G
+
+
+@njit(cache=True)
+def sat(x: float, eps: float) -> float:
+    """(2/pi) atan(x/eps): the smooth sign() of Sec. 4.1."""
+    return (2.0 / math.pi) * math.atan(x / eps)
+
+
+@njit(cache=True)
+def sat_dot(x: float, eps: float) -> float:
+    """d sat / dx."""
+    r = x / eps
+    return (2.0 / math.pi) / (eps * (1.0 + r * r))
+
+
+@njit(cache=True)
+def wrap_pi(a: float) -> float:
+    """An angle wrapped to (-pi, pi] (the same formula as plant.frames.wrap_pi)."""
+    return math.pi - ((math.pi - a) % (2.0 * math.pi))
+
+
+@njit(cache=True)
+def euler_from_quat(qt: np.ndarray, out: np.ndarray) -> None:
+    """3-2-1 Euler angles [phi, theta, psi] of a unit quaternion [w,x,y,z] (as plant.frames.euler_from_quat)."""
+    w, x, y, z = qt[0], qt[1], qt[2], qt[3]
+    out[0] = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    s = 2.0 * (w * y - z * x)
+    s = max(-1.0, min(1.0, s))
+    out[1] = math.asin(s)
+    out[2] = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+@njit(cache=True)
+def sigmoid(x: float) -> float:
+    """A(x) = 1 / (1 + e^-x), Eq. (3.38)."""
+    return 1.0 / (1.0 + math.exp(-x))
+
+
+@njit(cache=True)
+def _finite(a: np.ndarray) -> bool:
+    for v in a.ravel():
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A @ x for small matrices (plain loops: no BLAS call)."""
+    m, k = A.shape
+    y = np.zeros(m)
+    for i in range(m):
+        acc = 0.0
+        for j in range(k):
+            acc += A[i, j] * x[j]
+        y[i] = acc
+    return y
+
+
+@njit(cache=True)
+def _mtv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A.T @ x for small matrices."""
+    m, k = A.shape
+    y = np.zeros(k)
+    for j in range(k):
+        acc = 0.0
+        for i in range(m):
+            acc += A[i, j] * x[i]
+        y[j] = acc
+    return y
+
+
+@njit(cache=True)
+def control_kernel(G, V0, I6, R0, p, rotor, tau_max, I0, I0inv, m_total, grav, dt, s, meas, tgt,
+                   s_out, out, diag):
+    """One control step. Reads state s, measurement meas and target tgt; writes s_out, out, diag.
+
+    G gains (pack_gains), V0 (7,3) initial hidden weights, I6/R0/p the nominal AB model (plant.model packing,
+    without payload), rotor = [b, d, K_d, I_r, k_i, omega_max], tau_max (N m), I0/I0inv body inertia and its
+    inverse (kg m^2), m_total (kg), grav (m/s^2), dt (s). out = [omega_c (4, rad/s), tau_c (n, N m)].
+    Integrals, filter and weights are advanced by explicit Euler after the output is computed (spec).
+    """
+    n = (meas.shape[0] - M_Q) // 3
+    for i in range(s.shape[0]):
+        s_out[i] = s[i]
+    for i in range(diag.shape[0]):
+        diag[i] = 0.0
+    qt = meas[M_QUAT:M_QUAT + 4]
+    w = meas[M_W:M_W + 3]
+    q = meas[M_Q:M_Q + n]
+    qd = meas[M_Q + n:M_Q + 2 * n]
+    tau = meas[M_Q + 2 * n:M_Q + 3 * n]
+    eps = G[G_EPS]
+    tau_f = G[G_TAUF]
+
+    eul = np.empty(3)
+    euler_from_quat(qt, eul)
+    sf, cf = math.sin(eul[0]), math.cos(eul[0])
+    st, ct = math.sin(eul[1]), math.cos(eul[1])
+
+    # Attitude command: raw with analytic derivatives, or through the first-order filter.
+    pc = np.empty(3)
+    pcd = np.empty(3)
+    pcdd = np.empty(3)
+    dfil = np.empty(3)
+    filtered = tgt[T_FILT] >= 0.5
+    if filtered and s[S_FINIT] < 0.5:
+        for i in range(3):
+            s_out[S_PHIF + i] = eul[i]                    # the filter starts at the measured attitude
+    for i in range(3):
+        if filtered:
+            pf = s_out[S_PHIF + i]
+            d = tgt[T_PHI + i] - pf
+            if i == 2:
+                d = wrap_pi(d)
+            dfil[i] = d
+            pc[i] = pf
+            pcd[i] = d / tau_f                            # varphi_c_dot of the filter
+            pcdd[i] = -pcd[i] / tau_f                     # between jumps of the raw command
+        else:
+            pc[i] = tgt[T_PHI + i]
+            pcd[i] = tgt[T_PHID + i]
+            pcdd[i] = tgt[T_PHIDD + i]
+
+    # Outer loop, Eqs. (3.9)-(3.16).
+    e1 = np.empty(3)
+    sigma1 = np.empty(3)
+    r = np.empty(3)
+    for i in range(3):
+        e1[i] = eul[i] - pc[i]                                                      # Eq. (3.9)
+    e1[2] = wrap_pi(e1[2])
+    for i in range(3):
+        lam, kp, ks = G[G_LAM1 + i], G[G_KP1 + i], G[G_KS1 + i]
+        sigma1[i] = e1[i] + lam * s[S_INT_E1 + i]                                   # Eq. (3.13)
+        r[i] = pcd[i] - lam * e1[i] - kp * sigma1[i] - ks * sat(sigma1[i], eps)
+    # Q^-1 maps Euler rates to body rates (inverse of Eq. 2.39).
+    Qi = np.array([[1.0, 0.0, -st], [0.0, cf, sf * ct], [0.0, -sf, cf * ct]])
+    Oc = _mv(Qi, r)                                                                   # Eq. (3.16)
+
+    # Analytic Omega_c_dot: d/dt(Q^-1) r + Q^-1 r_dot, with e1_dot = Q Omega - varphi_c_dot.
+    Q = np.array([[1.0, sf * st / ct, cf * st / ct], [0.0, cf, -sf], [0.0, sf / ct, cf / ct]])   # Eq. (2.39)
+    eul_dot = _mv(Q, w)                                                                # Eq. (2.38)
+    rd = np.empty(3)
+    for i in range(3):
+        lam, kp, ks = G[G_LAM1 + i], G[G_KP1 + i], G[G_KS1 + i]
+        e1d = eul_dot[i] - pcd[i]
+        s1d = e1d + lam * e1[i]                                                     # Eq. (3.14)
+        rd[i] = pcdd[i] - lam * e1d - kp * s1d - ks * sat_dot(sigma1[i], eps) * s1d
+    fd, td = eul_dot[0], eul_dot[1]
+    dQi = np.array([[0.0, 0.0, -ct * td],
+                    [0.0, -sf * fd, cf * ct * fd - sf * st * td],
+                    [0.0, -cf * fd, -sf * ct * fd - cf * st * td]])
+    Ocd = _mv(dQi, r) + _mv(Qi, rd)
+
+    # beta*part from the nominal AB model (no payload; beta*_0 does not depend on gravity or f0).
+    zeros6 = np.zeros((6, 6))
+    a0 = np.empty(6)
+    qdd = np.empty(n)
+    Is = np.empty((6, 6))
+    bs = np.empty(6)
+    ab_kernel(I6, R0, p, zeros6, w, np.zeros(3), q, qd, tau, np.zeros(6), a0, qdd, Is, bs)
+
+    # Inner loop, Eqs. (3.17)-(3.24).
+    e2 = np.empty(3)
+    sigma2 = np.empty(3)
+    v = np.empty(3)
+    for i in range(3):
+        e2[i] = w[i] - Oc[i]                                                        # Eq. (3.17)
+        lam, kp, ks = G[G_LAM2 + i], G[G_KP2 + i], G[G_KS2 + i]
+        sigma2[i] = e2[i] + lam * s[S_INT_E2 + i]                                   # Eq. (3.21)
+        v[i] = Ocd[i] - lam * e2[i] - kp * sigma2[i] - ks * sat(sigma2[i], eps)
+    u = _mv(I0, v)                                                                    # Eq. (3.24)
+    for i in range(3):
+        u[i] -= bs[i]
+    nonfinite = 0.0
+    if not _finite(u):
+        for i in range(3):
+            u[i] = 0.0                                    # never command a non-finite moment
+        nonfinite = 1.0
+
+    # Adaptive NN, Eqs. (3.38)-(3.44).
+    u_out = u.copy()
+    y = np.zeros(3)
+    proj = 0.0
+    enable = G[G_NN_EN] >= 0.5
+    if enable:
+        if s[S_NN_ON] < 0.5:                              # switch-on: start from the initial weights
+            for k in range(12):
+                s_out[S_W + k] = 0.0
+            for a in range(7):
+                for b in range(3):
+                    s_out[S_V + 3 * a + b] = V0[a, b]
+            s_out[S_FALLBACK] = 0.0
+        s_out[S_NN_ON] = 1.0
+    else:
+        s_out[S_NN_ON] = 0.0
+        s_out[S_FALLBACK] = 0.0
+    W = s_out[S_W:S_W + 12].reshape((4, 3)).copy()
+    V = s_out[S_V:S_V + 21].reshape((7, 3)).copy()
+    if enable and s_out[S_FALLBACK] < 0.5 and nonfinite == 0.0:
+        X = np.array([1.0, w[0], w[1], w[2], Oc[0], Oc[1], Oc[2]])                  # Eq. (3.40)
+        h = _mtv(V, X)
+        A = np.empty(3)
+        Ah = np.empty(4)
+        Ah[0] = 1.0
+        for j in range(3):
+            A[j] = sigmoid(h[j])                                                    # Eq. (3.38)
+            Ah[j + 1] = A[j]
+        y = _mtv(W, Ah)                                                                # Eq. (3.39)
+        Ap = np.zeros((4, 3))                             # A' : first row zero, lower block diag(A (1 - A))
+        for j in range(3):
+            Ap[j + 1, j] = A[j] * (1.0 - A[j])
+        s2I = _mv(I0inv, sigma2)                              # I0^-1 sigma2 (I0 symmetric)
+        gw, gv, kappa = G[G_GW], G[G_GV], G[G_KAPPA]
+        c = Ah - _mv(Ap, h)
+        Wn = W + dt * gw * (np.outer(c, s2I) - kappa * W)                           # Eq. (3.44)
+        Vn = V + dt * gv * (np.outer(X, _mtv(Ap, _mv(W, s2I))) - kappa * V)             # Eq. (3.44)
+        nw = math.sqrt(np.sum(Wn * Wn))
+        nv = math.sqrt(np.sum(Vn * Vn))
+        if nw > G[G_WMAX]:                                # projection into the ball of Assumption 4
+            Wn *= G[G_WMAX] / nw
+            proj += 1.0
+        if nv > G[G_VMAX]:
+            Vn *= G[G_VMAX] / nv
+            proj += 1.0
+        if _finite(y) and _finite(Wn) and _finite(Vn):
+            for i in range(3):
+                u_out[i] = u[i] - y[i]                                              # Eq. (3.43)
+            for a in range(4):
+                for b in range(3):
+                    s_out[S_W + 3 * a + b] = Wn[a, b]
+            for a in range(7):
+                for b in range(3):
+                    s_out[S_V + 3 * a + b] = Vn[a, b]
+        else:                                             # fall back to the baseline, and say so (diag)
+            s_out[S_FALLBACK] = 1.0
+            for i in range(3):
+                y[i] = 0.0
+            for k in range(12):
+                s_out[S_W + k] = 0.0
+            for a in range(7):
+                for b in range(3):
+                    s_out[S_V + 3 * a + b] = V0[a, b]
+
+    # Thrust: explicit fraction, altitude hold, or the thesis' open-loop trim.
+    cc = max(cf * ct, G[G_COS_MIN])
+    thr = tgt[T_THR]
+    if math.isfinite(thr):
+        T = thr * 4.0 * rotor[0] * rotor[5] * rotor[5]
+        s_out[S_ALT_INIT] = 0.0
+    elif G[G_ALT_HOLD] >= 0.5:
+        if s[S_ALT_INIT] < 0.5:                           # engage: hold the altitude where we are
+            s_out[S_ZREF] = meas[M_P + 2]
+            s_out[S_INT_VZ] = 0.0
+            s_out[S_ALT_INIT] = 1.0
+        vz_max, acc_max, ki = G[G_VZMAX], G[G_ACCMAX], G[G_KIVZ]
+        vsp = min(vz_max, max(-vz_max, G[G_KPZ] * (s_out[S_ZREF] - meas[M_P + 2])))
+        ev = vsp - meas[M_V + 2]
+        acc = min(acc_max, max(-acc_max, G[G_KPVZ] * ev + ki * s_out[S_INT_VZ]))
+        T = m_total * (grav + acc) / cc
+        iv = s_out[S_INT_VZ] + ev * dt
+        if ki > 0.0:
+            lim = acc_max / ki
+            iv = min(lim, max(-lim, iv))
+        s_out[S_INT_VZ] = iv
+    else:
+        T = m_total * grav / cc                           # spec: trim T = m g / max(cos phi cos theta, 0.5)
+        s_out[S_ALT_INIT] = 0.0
+
+    # Control mixer: inverse of Eqs. (2.41)-(2.44), clipped to omega^2 >= 0 and omega <= omega_max.
+    wrench = np.array([u_out[0], u_out[1], u_out[2], T])
+    om = np.empty(4)
+    sat_r = mixer_inverse(rotor, wrench, om)
+    for i in range(4):
+        out[i] = om[i]
+
+    # Arm PID, Eq. (3.32).
+    qmax = G[G_QMAX]
+    sat_j = 0
+    for i in range(n):
+        qc = min(qmax, max(-qmax, tgt[T_Q + i]))
+        qe = q[i] - qc
+        qed = qd[i] - tgt[T_Q + n + i]
+        ta = (-G[G_ARM + i] * qe - G[G_ARM + 2 * n + i] * qed - G[G_ARM + n + i] * s[S_INT_Q + i]
+              + G[G_ARM + 3 * n + i])
+        if not math.isfinite(ta):
+            ta = 0.0
+            nonfinite = 1.0
+        if ta > tau_max:
+            ta = tau_max
+            sat_j += 1
+        elif ta < -tau_max:
+            ta = -tau_max
+            sat_j += 1
+        out[4 + i] = ta
+        s_out[S_INT_Q + i] = s[S_INT_Q + i] + qe * dt
+
+    # Integrals and filter, explicit Euler after the output (spec: discretisation).
+    for i in range(3):
+        s_out[S_INT_E1 + i] = s[S_INT_E1 + i] + e1[i] * dt
+        s_out[S_INT_E2 + i] = s[S_INT_E2 + i] + e2[i] * dt
+        if filtered:
+            s_out[S_PHIF + i] = s_out[S_PHIF + i] + (1.0 - math.exp(-dt / tau_f)) * dfil[i]
+        else:
+            s_out[S_PHIF + i] = tgt[T_PHI + i]
+    s_out[S_FINIT] = 1.0
+    s_out[S_STEPS] = s[S_STEPS] + 1.0
+
+    for i in range(3):
+        diag[D_SIGMA1 + i] = sigma1[i]
+        diag[D_SIGMA2 + i] = sigma2[i]
+        diag[D_OMEGA_C + i] = Oc[i]
+        diag[D_E1 + i] = e1[i]
+        diag[D_U + i] = u[i]
+        diag[D_NN + i] = y[i]
+        diag[D_E2 + i] = e2[i]
+        diag[D_OMEGA_C_DOT + i] = Ocd[i]
+        diag[D_PHI_C + i] = pc[i]
+    diag[D_THRUST] = T
+    diag[D_WNORM] = math.sqrt(np.sum(s_out[S_W:S_W + 12] ** 2))
+    diag[D_VNORM] = math.sqrt(np.sum(s_out[S_V:S_V + 21] ** 2))
+    diag[D_SAT_ROTOR] = sat_r
+    diag[D_SAT_JOINT] = sat_j
+    diag[D_PROJ] = proj
+    diag[D_FALLBACK] = s_out[S_FALLBACK]
+    diag[D_NN_ON] = 1.0 if (enable and s_out[S_FALLBACK] < 0.5) else 0.0
+    diag[D_NONFINITE] = nonfinite

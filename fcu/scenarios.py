@@ -1,0 +1,119 @@
+"""The fcu's half of each named scenario: command profiles in simulated time, controllers, gains (Tables 4.4-4.6).
+
+Keyed by the same names as `plant.scenarios` (which holds Delta and the payload). Commands are in the thesis'
+frame, radians, functions of the simulated time t = time_us * 1e-6 only, so every path flies the same experiment:
+
+| case | Euler command | controllers | gamma_w = gamma_v | altitude |
+|---|---|---|---|---|
+| 1-3 | phi1 / phi2 / phi3 | baseline | - | trim (as the thesis) |
+| 4, 5 | phi1 | baseline, adaptive | 0.08, 0.05 | trim |
+| 6 | phi2 | baseline, adaptive | 0.07 | trim |
+| 7 | phi3 | baseline, adaptive | 0.2 | trim |
+| payload | phi1 | baseline, adaptive | 0.05 | hold |
+
+phi1 = 6 deg [sin t, cos t, sin t], unfiltered with its analytic derivatives (an initial 6 deg pitch step);
+phi2 = [6, 6, 0] deg for 8 s then [-6, -6, 0] deg for 8 s, repeating; phi3 = [10, 10, 0] deg; phi2 and phi3 go
+through the command filter (SMC_TAU_F). Joint commands (not given in the thesis): q1c = 30 deg sin(0.5 t),
+q2c = 20 deg sin(0.5 t).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fcu.controller import Target
+
+A1 = math.radians(6.0)               # phi1 amplitude, rad
+A2 = math.radians(6.0)               # phi2 level, rad
+A3 = math.radians(10.0)              # phi3 level, rad
+PHI2_HALF_PERIOD_S = 8.0
+Q1_AMP, Q2_AMP, Q_RATE = math.radians(30.0), math.radians(20.0), 0.5      # rad, rad, rad/s
+
+CONTROLLERS = ("baseline", "adaptive")
+
+
+def euler_command(profile: str, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Raw Euler command and its first two derivatives (rad, rad/s, rad/s^2) of a profile at t (s). Eq. (4.3)."""
+    if profile == "phi1":
+        s, c = math.sin(t), math.cos(t)
+        return (A1 * np.array([s, c, s]), A1 * np.array([c, -s, c]), A1 * np.array([-s, -c, -s]))
+    if profile == "phi2":
+        sign = 1.0 if (t % (2.0 * PHI2_HALF_PERIOD_S)) < PHI2_HALF_PERIOD_S else -1.0
+        return sign * A2 * np.array([1.0, 1.0, 0.0]), np.zeros(3), np.zeros(3)
+    if profile == "phi3":
+        return A3 * np.array([1.0, 1.0, 0.0]), np.zeros(3), np.zeros(3)
+    raise ValueError(f"unknown command profile {profile!r}")
+
+
+def joint_command(t: float) -> tuple[np.ndarray, np.ndarray]:
+    """Joint commands (rad) and rates (rad/s) at t (s): [30 deg, 20 deg] sin(0.5 t) (spec/control.md)."""
+    s, c = math.sin(Q_RATE * t), math.cos(Q_RATE * t)
+    return np.array([Q1_AMP * s, Q2_AMP * s]), Q_RATE * np.array([Q1_AMP * c, Q2_AMP * c])
+
+
+@dataclass(frozen=True)
+class FlightScenario:
+    """The command side of one scenario: profile, controllers it is flown with, NN gain, thrust mode."""
+
+    name: str
+    profile: str                          # "phi1" | "phi2" | "phi3"
+    controllers: tuple[str, ...]
+    gamma: float | None                   # gamma_w = gamma_v for the adaptive runs (Table 4.6)
+    alt_hold: bool
+    thesis_rms_deg: dict[str, float]      # controller -> the thesis' RMS (Tables 4.7, 4.8); empty beyond it
+    gripper_s: tuple[float, float] | None = None    # gripper held over [a, b) s (the payload case)
+
+    @property
+    def filtered(self) -> bool:
+        return self.profile != "phi1"
+
+    def params(self, controller: str) -> dict[str, float]:
+        """Parameter overrides this scenario flies `controller` with (on top of the defaults)."""
+        if controller not in self.controllers:
+            raise ValueError(f"case {self.name} is flown with {', '.join(self.controllers)}, not {controller!r}")
+        p = {"NN_ENABLE": 1.0 if controller == "adaptive" else 0.0, "ALT_HOLD": 1.0 if self.alt_hold else 0.0}
+        if self.gamma is not None:
+            p["NN_GAMMA_W"] = self.gamma
+            p["NN_GAMMA_V"] = self.gamma
+        return p
+
+    def raw_command(self, time_us: int) -> np.ndarray:
+        """The raw (unfiltered) Euler command at time_us (rad): what the score is taken against."""
+        return euler_command(self.profile, time_us * 1e-6)[0]
+
+    def target(self, time_us: int) -> Target:
+        """The controller's target at time_us (thesis frame, rad)."""
+        t = time_us * 1e-6
+        e, ed, edd = euler_command(self.profile, t)
+        q, qd = joint_command(t)
+        grip = self.gripper_s is not None and self.gripper_s[0] <= t < self.gripper_s[1]
+        if self.filtered:
+            return Target(euler=e, filtered=True, q=q, q_dot=qd, gripper=grip)
+        return Target(euler=e, filtered=False, euler_dot=ed, euler_ddot=edd, q=q, q_dot=qd, gripper=grip)
+
+
+_B, _BA = ("baseline",), CONTROLLERS
+SCENARIOS: dict[str, FlightScenario] = {
+    "1": FlightScenario("1", "phi1", _B, None, False, {"baseline": 0.7907}),
+    "2": FlightScenario("2", "phi2", _B, None, False, {"baseline": 4.2580}),
+    "3": FlightScenario("3", "phi3", _B, None, False, {"baseline": 1.4980}),
+    "4": FlightScenario("4", "phi1", _BA, 0.08, False, {"baseline": 3.3648, "adaptive": 0.8721}),
+    "5": FlightScenario("5", "phi1", _BA, 0.05, False, {"baseline": 2.0551, "adaptive": 0.8149}),
+    "6": FlightScenario("6", "phi2", _BA, 0.07, False, {"baseline": 5.1627, "adaptive": 4.0739}),
+    "7": FlightScenario("7", "phi3", _BA, 0.2, False, {"baseline": 2.7159, "adaptive": 1.6394}),
+    "payload": FlightScenario("payload", "phi1", _BA, 0.05, True, {}, gripper_s=(5.0, 15.0)),
+}
+
+#: The cases `gcs reproduce` flies by default (the seven thesis cases and the payload case: 13 runs).
+REPRODUCE_CASES = ("1", "2", "3", "4", "5", "6", "7", "payload")
+
+
+def get(name: str) -> FlightScenario:
+    """The flight scenario of that name, or a ValueError listing the known ones."""
+    try:
+        return SCENARIOS[str(name)]
+    except KeyError:
+        raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}") from None

@@ -1,0 +1,182 @@
+"""The fast in-process simulation path: plant core + fcu core at 400 Hz, rounded exactly as on the wire.
+
+Each control step k (t_k = k * 2500 µs) does what the two processes do over MAVLink, with the same functions:
+true state x -> `plant.hil.measure` -> `.core()` -> `fcu.controller.step` -> `plant.hil.encode_controls` ->
+`plant.hil.decode_controls` -> one RK4 plant step with the commands held (`plant.dynamics.Plant`, which shares
+its arithmetic with `plant.dynamics.step`). The score sample (Euler error against the raw command) is taken from
+the true state at the start of the step. So a trajectory recorded by the plant process over the wire must match
+`run(...).x` step for step, bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from fcu import controller as ctl
+from fcu import scenarios as fscen
+from fcu.params import gains_from_params
+from plant import hil
+from plant import scenarios as pscen
+from plant.dynamics import DT_US, Plant
+from plant.frames import euler_from_quat
+from plant.model import Model, default_model
+from plant.state import Layout, initial_state
+
+
+def version() -> str:
+    """The installed quadarm version."""
+    try:
+        return metadata.version("quadarm")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+@dataclass
+class RunResult:
+    """One in-process run: per-step traces (index k = control step, sampled at the start of the step) and scores.
+
+    Angles in the thesis' frame, radians, unless a name says `_deg`.
+    """
+
+    scenario: str
+    controller: str
+    params: dict[str, float]                  # the float32-rounded parameter values flown
+    seed: int                                 # NN_SEED (initial hidden weights)
+    gamma: float | None
+    time_us: np.ndarray                       # (K,) int64
+    x: np.ndarray                             # (K, nx) true plant state at t_k
+    euler: np.ndarray                         # (K, 3) true Euler angles at t_k
+    euler_cmd: np.ndarray                     # (K, 3) raw command at t_k
+    euler_cmd_filtered: np.ndarray            # (K, 3) the command the loops tracked (after the filter)
+    q_cmd: np.ndarray                         # (K, n) joint commands
+    omega_c: np.ndarray                       # (K, 4) rotor speed commands as the plant applied them (rad/s)
+    tau_c: np.ndarray                         # (K, n) joint torque commands as applied (N m)
+    sigma1: np.ndarray                        # (K, 3)
+    sigma2: np.ndarray                        # (K, 3)
+    nn_delta: np.ndarray                      # (K, 3) NN estimate of Delta (N m, body)
+    W_norm: np.ndarray                        # (K,)
+    V_norm: np.ndarray                        # (K,)
+    counts: dict[str, int] = field(default_factory=dict)   # saturations, projections, fallback, contact
+    version: str = ""
+
+    @property
+    def err(self) -> np.ndarray:
+        """Euler error against the raw command, yaw wrapped (K, 3), rad."""
+        e = self.euler - self.euler_cmd
+        e[:, 2] = (np.pi - ((np.pi - e[:, 2]) % (2.0 * np.pi)))
+        return e
+
+    @property
+    def q(self) -> np.ndarray:
+        lay = Layout(self.q_cmd.shape[1])
+        return self.x[:, lay.q]
+
+    def metrics(self) -> dict[str, object]:
+        """The scores of spec/control.md: RMS of ||e|| (deg), per-axis and joint RMS, the largest ||e||."""
+        e = np.degrees(self.err)
+        nrm = np.linalg.norm(e, axis=1)
+        qe = np.degrees(self.q - self.q_cmd)
+        finite = bool(np.all(np.isfinite(self.x)))
+        return {
+            "rms_deg": float(np.sqrt(np.mean(nrm ** 2))),
+            "rms_axis_deg": [float(v) for v in np.sqrt(np.mean(e ** 2, axis=0))],
+            "joint_rms_deg": [float(v) for v in np.sqrt(np.mean(qe ** 2, axis=0))],
+            "max_err_norm_deg": float(np.max(nrm)),
+            "finite": finite,
+            "W_norm_max": float(np.max(self.W_norm)),
+            "V_norm_max": float(np.max(self.V_norm)),
+        }
+
+    def meta(self) -> dict[str, object]:
+        """What every output records: version, seed, scenario, controller and the parameter values."""
+        return {"version": self.version, "scenario": self.scenario, "controller": self.controller,
+                "seed": self.seed, "gamma": self.gamma, "steps": int(self.time_us.size), "dt_us": DT_US,
+                "counts": self.counts, "params": self.params}
+
+    def save(self, path: str | Path) -> Path:
+        """Write the traces and the metadata (JSON string `meta`) as a compressed .npz."""
+        path = Path(path)
+        arrays = {k: getattr(self, k) for k in ("time_us", "x", "euler", "euler_cmd", "euler_cmd_filtered",
+                                                "q_cmd", "omega_c", "tau_c", "sigma1", "sigma2", "nn_delta",
+                                                "W_norm", "V_norm")}
+        np.savez_compressed(path, meta=json.dumps({**self.meta(), "metrics": self.metrics()}), **arrays)
+        return path
+
+
+def run(scenario_name: str, controller: str = "baseline", duration_s: float = 20.0,
+        params: dict[str, float] | None = None, model: Model | None = None) -> RunResult:
+    """Fly one scenario with one controller in-process for duration_s of simulated time (400 Hz steps).
+
+    params: parameter overrides on top of the scenario's (e.g. {"SMC_EPS": 0.2}); model: the plant (the fcu's
+    nominal model is always the thesis' default vehicle without payload).
+    """
+    fs = fscen.get(scenario_name)
+    ps = pscen.get(scenario_name)
+    if not (math.isfinite(duration_s) and duration_s > 0):
+        raise ValueError(f"duration_s must be a positive number of seconds, got {duration_s!r}")
+    gains = gains_from_params({**fs.params(controller), **(params or {})})
+    model = model or default_model()
+    nominal = ctl.default_nominal()
+    n = model.n_links
+    lay = Layout(n)
+    steps = int(round(duration_s * 1e6 / DT_US))
+    plant = Plant(model, ps.delta, ground=True)
+
+    x = initial_state(model)
+    cs = ctl.initial_state(nominal.model.n_links)
+    T = np.arange(steps, dtype=np.int64) * DT_US
+    X = np.full((steps, lay.size), np.nan)
+    E = np.full((steps, 3), np.nan)
+    EC = np.full((steps, 3), np.nan)
+    ECF = np.full((steps, 3), np.nan)
+    QC = np.full((steps, n), np.nan)
+    OM = np.full((steps, 4), np.nan)
+    TC = np.full((steps, n), np.nan)
+    S1 = np.full((steps, 3), np.nan)
+    S2 = np.full((steps, 3), np.nan)
+    NN = np.full((steps, 3), np.nan)
+    WN = np.full(steps, np.nan)
+    VN = np.full(steps, np.nan)
+    counts = {"sat_rotor": 0, "sat_joint": 0, "sat_rotor_plant": 0, "projections": 0, "fallback_steps": 0,
+              "nonfinite_steps": 0, "contact_steps": 0, "vel_saturated": 0}
+    for k in range(steps):
+        t_us = int(T[k])
+        X[k] = x
+        E[k] = euler_from_quat(x[lay.quat])                       # score sample: true state, start of step
+        EC[k] = fs.raw_command(t_us)
+        m = hil.measure(x, t_us, n)
+        counts["vel_saturated"] += m.vel_saturated
+        target = fs.target(t_us)
+        cs, out, diag = ctl.step(cs, gains, m.core(), target, nominal)
+        wc, tc, grip = hil.decode_controls(hil.encode_controls(out.omega_c, out.tau_c, out.gripper), n)
+        res = plant.step(x, wc, tc, t_us, ps.payload_inertia(model, t_us, grip))
+        x = res.x
+        d = diag.d
+        ECF[k] = d[ctl.K.D_PHI_C:ctl.K.D_PHI_C + 3]
+        QC[k] = target.q
+        OM[k] = wc
+        TC[k] = tc
+        S1[k] = d[ctl.K.D_SIGMA1:ctl.K.D_SIGMA1 + 3]
+        S2[k] = d[ctl.K.D_SIGMA2:ctl.K.D_SIGMA2 + 3]
+        NN[k] = d[ctl.K.D_NN:ctl.K.D_NN + 3]
+        WN[k] = d[ctl.K.D_WNORM]
+        VN[k] = d[ctl.K.D_VNORM]
+        counts["sat_rotor"] += int(d[ctl.K.D_SAT_ROTOR])
+        counts["sat_joint"] += int(d[ctl.K.D_SAT_JOINT])
+        counts["projections"] += int(d[ctl.K.D_PROJ])
+        counts["fallback_steps"] += int(d[ctl.K.D_FALLBACK])
+        counts["nonfinite_steps"] += int(d[ctl.K.D_NONFINITE])
+        counts["sat_rotor_plant"] += res.sat_rotor
+        counts["contact_steps"] += int(res.contact)
+        if not np.all(np.isfinite(x)):
+            break                       # the rest of the traces stay NaN: reported as non-finite
+    return RunResult(scenario=fs.name, controller=controller, params=dict(gains.values), seed=gains.nn.seed,
+                     gamma=fs.gamma if controller == "adaptive" else None, time_us=T, x=X, euler=E, euler_cmd=EC,
+                     euler_cmd_filtered=ECF, q_cmd=QC, omega_c=OM, tau_c=TC, sigma1=S1, sigma2=S2, nn_delta=NN,
+                     W_norm=WN, V_norm=VN, counts=counts, version=version())
