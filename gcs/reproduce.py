@@ -1,0 +1,318 @@
+"""`gcs reproduce`: the thesis' seven cases and the payload case on the fast in-process path, beside Tables 4.7/4.8.
+
+Flies cases 1-3 with the baseline and cases 4-7 and "payload" with both controllers (13 runs by default) over a
+process pool, prints the table (thesis, ours, difference), and writes into --out: `results.json`, `table.md`,
+`traces/case<N>_<controller>.npz` (per-step traces, see `gcs.sim.RunResult.save`) and
+`figures/case<N>_euler.png`, `figures/case<N>_joints.png` (like the thesis' Figs. 4.1-4.12). Every file records
+the version, the seed and the parameter values it ran with. Angles are in the thesis' frame.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from pathlib import Path
+
+import numpy as np
+
+from fcu import params as fparams
+from fcu import scenarios as fscen
+from gcs import sim
+from gcs.cli import UserError
+
+BAR_WIDTH = 30
+
+
+def parse_cases(spec: str) -> list[str]:
+    """'1-7,payload' -> ['1', ..., '7', 'payload'] in the given order, without repeats; UserError if unknown."""
+    out: list[str] = []
+    for part in (p.strip() for p in spec.split(",")):
+        if not part:
+            continue
+        if "-" in part:
+            a, _, b = part.partition("-")
+            try:
+                lo, hi = int(a), int(b)
+            except ValueError:
+                raise UserError(f"--cases: cannot read the range {part!r} (use e.g. 1-7)") from None
+            names = [str(i) for i in range(lo, hi + 1)]
+        else:
+            names = [part]
+        for nm in names:
+            if nm not in fscen.SCENARIOS:
+                raise UserError(f"--cases: unknown case {nm!r}; known: {', '.join(fscen.REPRODUCE_CASES)}")
+            if nm not in out:
+                out.append(nm)
+    if not out:
+        raise UserError("--cases: no case given")
+    return out
+
+
+def parse_params(items: list[str]) -> dict[str, float]:
+    """['SMC_EPS=0.2', ...] -> {'SMC_EPS': 0.2}, each checked against the parameter table (UserError)."""
+    out: dict[str, float] = {}
+    for it in items:
+        name, sep, value = it.partition("=")
+        if not sep:
+            raise UserError(f"--param: expected NAME=VALUE, got {it!r}")
+        try:
+            out[name.strip()] = fparams.validate(name.strip(), value)
+        except ValueError as exc:
+            raise UserError(f"--param: {exc}") from None
+    return out
+
+
+def _json_case(case: str) -> int | str:
+    return int(case) if case.isdigit() else case
+
+
+def _fly(case: str, controller: str, duration_s: float, params: dict[str, float], out: str) -> dict:
+    """Worker: one run; saves its traces; returns its summary row (metrics, seed, params, trace path)."""
+    t0 = time.perf_counter()
+    r = sim.run(case, controller, duration_s, params)
+    path = Path(out) / "traces" / f"case{case}_{controller}.npz"
+    r.save(path)
+    m = r.metrics()
+    return {"case": _json_case(case), "controller": controller, **m, "gamma": r.gamma, "seed": r.seed,
+            "counts": r.counts, "thesis_rms_deg": fscen.get(case).thesis_rms_deg.get(controller),
+            "trace": str(path), "wall_s": time.perf_counter() - t0, "params": r.params, "version": r.version}
+
+
+def _figures(case: str, traces: dict[str, str], out: str) -> list[str]:
+    """Worker: the Euler-angle and joint-angle figures of one case (command, baseline, adaptive)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data = {c: np.load(p) for c, p in traces.items()}
+    first = next(iter(data.values()))
+    meta = {c: json.loads(str(d["meta"])) for c, d in data.items()}
+    info = {"case": case, "version": sim.version(),
+            "runs": {c: {"seed": m["seed"], "gamma": m["gamma"], "params": m["params"]} for c, m in meta.items()}}
+    png_meta = {"Software": f"quadarm {sim.version()}", "Description": json.dumps(info)}
+    step = 2
+    t = first["time_us"][::step] * 1e-6
+    style = {"baseline": dict(color="tab:blue", ls="-.", lw=1.2), "adaptive": dict(color="tab:orange", lw=1.2)}
+    paths: list[str] = []
+    fig_dir = Path(out) / "figures"
+
+    fig, axes = plt.subplots(3, 1, figsize=(7.5, 7.0), sharex=True)
+    for i, (ax, lab) in enumerate(zip(axes, ("phi (roll)", "theta (pitch)", "psi (yaw)"), strict=True)):
+        ax.plot(t, np.degrees(first["euler_cmd"][::step, i]), "k--", lw=1.0, label="command")
+        for c, d in data.items():
+            ax.plot(t, np.degrees(d["euler"][::step, i]), label=c, **style.get(c, {}))
+        ax.set_ylabel(f"{lab} [deg]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8, ncol=3)
+    axes[0].set_title(f"Euler angle responses (case {case}; thesis frame)")
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    p = fig_dir / f"case{case}_euler.png"
+    fig.savefig(p, dpi=90, metadata=png_meta)
+    plt.close(fig)
+    paths.append(str(p))
+
+    fig, axes = plt.subplots(2, 1, figsize=(7.5, 5.0), sharex=True)
+    n_q = first["q_cmd"].shape[1]
+    iq = 13                                         # plant.state.Layout(n).q starts after p, v, quat, w
+    for j, ax in enumerate(axes[:n_q]):
+        ax.plot(t, np.degrees(first["q_cmd"][::step, j]), "k--", lw=1.0, label="command")
+        for c, d in data.items():
+            ax.plot(t, np.degrees(d["x"][::step, iq + j]), label=c, **style.get(c, {}))
+        ax.set_ylabel(f"q{j + 1} [deg]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8, ncol=3)
+    axes[0].set_title(f"Joint angle responses (case {case})")
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    p = fig_dir / f"case{case}_joints.png"
+    fig.savefig(p, dpi=90, metadata=png_meta)
+    plt.close(fig)
+    paths.append(str(p))
+    return paths
+
+
+def _bar(done: int, total: int, t0: float, note: str) -> None:
+    fill = int(round(BAR_WIDTH * done / total))
+    line = f"\rreproduce [{'#' * fill}{'-' * (BAR_WIDTH - fill)}] {done:2d}/{total} {time.perf_counter() - t0:5.1f} s"
+    line += f"  {note}"
+    if sys.stderr.isatty():
+        print(f"{line:<100}", end="" if done < total else "\n", file=sys.stderr, flush=True)
+    else:
+        print(line.strip("\r"), file=sys.stderr, flush=True)
+
+
+def table_rows(runs: list[dict]) -> list[dict]:
+    """Rows of the side-by-side table: thesis, ours, difference; and the adaptive/baseline ratio per case."""
+    by = {(str(r["case"]), r["controller"]): r for r in runs}
+    rows = []
+    for r in runs:
+        th = r["thesis_rms_deg"]
+        row = {"case": str(r["case"]), "controller": r["controller"], "thesis": th, "ours": r["rms_deg"],
+               "diff": None if th is None else r["rms_deg"] - th, "axis": r["rms_axis_deg"],
+               "joint": r["joint_rms_deg"], "max": r["max_err_norm_deg"], "ratio": None, "thesis_ratio": None}
+        if r["controller"] == "adaptive" and (row["case"], "baseline") in by:
+            b = by[(row["case"], "baseline")]
+            row["ratio"] = r["rms_deg"] / b["rms_deg"]
+            if th is not None and b["thesis_rms_deg"]:
+                row["thesis_ratio"] = th / b["thesis_rms_deg"]
+        rows.append(row)
+    return rows
+
+
+def format_table(runs: list[dict], markdown: bool = False) -> str:
+    """The table beside Tables 4.7 (cases 1-3) and 4.8 (cases 4-7), RMS of ||e|| in degrees."""
+    def f(v: float | None, fmt: str = "{:.4f}") -> str:
+        return "-" if v is None else fmt.format(v)
+
+    head = ["case", "controller", "thesis", "ours", "diff", "a/b thesis", "a/b ours", "roll", "pitch", "yaw",
+            "q1", "q2", "max|e|"]
+    body = []
+    for r in table_rows(runs):
+        body.append([r["case"], r["controller"], f(r["thesis"]), f(r["ours"]), f(r["diff"], "{:+.4f}"),
+                     f(r["thesis_ratio"], "{:.3f}"), f(r["ratio"], "{:.3f}"),
+                     *(f"{v:.3f}" for v in r["axis"]), *(f"{v:.2f}" for v in r["joint"]), f"{r['max']:.2f}"])
+    if markdown:
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        lines += ["| " + " | ".join(b) + " |" for b in body]
+        return "\n".join(lines)
+    w = [max(len(h), *(len(b[i]) for b in body)) for i, h in enumerate(head)]
+    lines = ["  ".join(h.rjust(w[i]) for i, h in enumerate(head))]
+    lines += ["  ".join(c.rjust(w[i]) for i, c in enumerate(b)) for b in body]
+    return "\n".join(lines)
+
+
+def check_findings(runs: list[dict]) -> list[str]:
+    """What the issue asks to show: bounded runs, adaptive below baseline in cases 4-7, the payload ratio."""
+    notes = []
+    for r in runs:
+        if not r["finite"] or r["max_err_norm_deg"] >= 30.0:
+            notes.append(f"UNBOUNDED: case {r['case']} {r['controller']} (max |e| {r['max_err_norm_deg']:.1f} deg)")
+        if r["counts"].get("projections"):
+            notes.append(f"case {r['case']} {r['controller']}: the Assumption-4 projection acted "
+                         f"{r['counts']['projections']} times")
+        if r["counts"].get("fallback_steps"):
+            notes.append(f"case {r['case']} {r['controller']}: NN fell back to baseline")
+    for row in table_rows(runs):
+        if row["ratio"] is None:
+            continue
+        if row["case"] in ("4", "5", "6", "7") and row["ratio"] >= 1.0:
+            notes.append(f"case {row['case']}: adaptive NOT below baseline (ratio {row['ratio']:.3f})")
+        if row["case"] == "payload":
+            notes.append(f"payload case: adaptive/baseline = {row['ratio']:.3f}")
+    return notes
+
+
+def reproduce(cases: list[str], duration_s: float, out: Path, params: dict[str, float], jobs: int,
+              figures: bool = True, progress: bool = True) -> dict:
+    """Fly the runs, write traces, figures, table and JSON; returns the JSON document."""
+    t0 = time.perf_counter()
+    (out / "traces").mkdir(parents=True, exist_ok=True)
+    if figures:
+        (out / "figures").mkdir(parents=True, exist_ok=True)
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot  # noqa: F401 - imported once here, inherited by forked workers
+    plan = [(c, ctl) for c in cases for ctl in fscen.get(c).controllers]
+    sim.run(cases[0], "adaptive" if "adaptive" in fscen.get(cases[0]).controllers else "baseline", 0.01)  # warm
+    total = len(plan) + (len(cases) if figures else 0)
+    results: dict[tuple[str, str], dict] = {}
+    fig_paths: list[str] = []
+    done = 0
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        pending: dict[Future, tuple[str, str]] = {
+            pool.submit(_fly, c, ctl, duration_s, params, str(out)): (c, ctl) for c, ctl in plan}
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                kind, ctl = pending.pop(fut)
+                done += 1
+                if ctl == "figures":
+                    fig_paths += fut.result()
+                    note = f"figures case {kind}"
+                else:
+                    res = fut.result()
+                    results[(kind, ctl)] = res
+                    note = f"case {kind} {ctl}: {res['rms_deg']:.4f} deg"
+                    if figures and all((kind, c) in results for c in fscen.get(kind).controllers):
+                        traces = {c: results[(kind, c)]["trace"] for c in fscen.get(kind).controllers}
+                        pending[pool.submit(_figures, kind, traces, str(out))] = (kind, "figures")
+                if progress:
+                    _bar(done, total, t0, note)
+    runs = [results[k] for k in plan]
+    base = fparams.defaults()
+    doc = {
+        "runs": [{k: v for k, v in r.items() if k not in ("params", "version", "wall_s")} |
+                 {"params": {k: v for k, v in r["params"].items() if v != base.get(k)}} for r in runs],
+        "wall_s": time.perf_counter() - t0,
+        "version": sim.version(),
+        "duration_s": duration_s,
+        "frame": "thesis (world z up, body z up); angles in degrees",
+        "params_default": base,
+        "params_user": params,
+        "figures": sorted(fig_paths),
+        "findings": check_findings(runs),
+    }
+    (out / "results.json").write_text(json.dumps(doc, indent=1))
+    seeds = sorted({r["seed"] for r in runs})
+    md = [f"# quadarm {sim.version()}: thesis cases on the in-process path", "",
+          f"Duration {duration_s:g} s per run, 400 Hz; seed(s) {seeds}; RMS of ||phi - phi_c_raw|| in degrees "
+          "(thesis frame). Thesis: Tables 4.7 and 4.8.", "", format_table(runs, markdown=True), "",
+          "## Findings", "", *(f"- {n}" for n in doc["findings"]), "",
+          "## Parameters (defaults; per-run overrides in results.json)", "",
+          "| name | value |", "|---|---|", *(f"| {k} | {v:.9g} |" for k, v in base.items()), "",
+          f"User overrides: {json.dumps(params)}", ""]
+    (out / "table.md").write_text("\n".join(md))
+    return doc
+
+
+def _run(args: argparse.Namespace) -> int:
+    cases = parse_cases(args.cases)
+    params = parse_params(args.param or [])
+    if not (args.duration > 0 and np.isfinite(args.duration)):
+        raise UserError(f"--duration must be a positive number of seconds, got {args.duration}")
+    if args.jobs < 1:
+        raise UserError(f"--jobs must be at least 1, got {args.jobs}")
+    out = Path(args.out)
+    try:
+        doc = reproduce(cases, args.duration, out, params, args.jobs, figures=not args.no_figures,
+                        progress=not args.quiet)
+    except OSError as exc:
+        raise UserError(f"cannot write to {out}: {exc}") from None
+    if args.json:
+        try:
+            Path(args.json).write_text(json.dumps(doc, indent=1))
+        except OSError as exc:
+            raise UserError(f"--json: cannot write {args.json}: {exc}") from None
+    runs = [dict(r, thesis_rms_deg=fscen.get(str(r["case"])).thesis_rms_deg.get(r["controller"]))
+            for r in doc["runs"]]
+    print(f"quadarm {doc['version']}: RMS Euler error (deg, thesis frame) beside thesis Tables 4.7/4.8 "
+          f"({args.duration:g} s per run, seed {sorted({r['seed'] for r in runs})})")
+    print(format_table(runs))
+    for n in doc["findings"]:
+        print(f"  {n}")
+    print(f"wrote {out}/results.json, table.md, traces/, figures/  ({doc['wall_s']:.1f} s wall)")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add `gcs reproduce`."""
+    p = sub.add_parser("reproduce", help="fly the thesis' cases in-process and compare with Tables 4.7/4.8",
+                       description=__doc__.split("\n\n")[0])
+    p.add_argument("--cases", default="1-7,payload", help="cases to fly, e.g. 1-7,payload (default) or 4,7")
+    p.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run (default 20)")
+    p.add_argument("--out", default="reproduce-out", help="output directory (default ./reproduce-out)")
+    p.add_argument("--json", help="also write the results JSON to this file")
+    p.add_argument("--param", action="append", metavar="NAME=VALUE",
+                   help="override a controller parameter for every run (repeatable), e.g. SMC_EPS=0.2")
+    p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                   help="worker processes (default: 2 or the CPU count if smaller)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run)
