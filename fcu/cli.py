@@ -1,17 +1,324 @@
-"""The `fcu` command line (its process shell is built by the wire issue)."""
+"""The `fcu` process: one control step per sensor set from the plant, and the ground links (spec/wire.md)."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from fcu import controller as ctl
+from fcu.ground import Ground, Out, Telemetry
+from fcu.params import gains_from_params
+from plant import hil
+from plant.cli import SPIN_S, Stop
+from plant.frames import euler_from_quat
+from plant.link import Address, Link, PortInUse
+from plant.model import default_model
+
+HIL_PORT, GCS_PORT, GCS_REMOTE, API_PORT, API_REMOTE = 4560, 18570, 14550, 14580, 14540
+GROUND_POLL_S = 0.005            # wall: how often the ground links are drained while the HIL link is busy
+
+
+@dataclass
+class HilStats:
+    """Lockstep counters of the fcu's side."""
+
+    steps: int = 0               # control steps run
+    repeats: int = 0             # a repeated time_usec answered from the stored answer
+    stale: int = 0               # sensor frames for an earlier step
+    rejected: int = 0            # frames from another address or inconsistent sets
+    resets: int = 0              # controller resets (a restarted plant)
+    stalls: int = 0
+
+
+class GroundLink:
+    """A bound ground port: its default remote, and every peer heard within GND_PEER_T."""
+
+    def __init__(self, link: Link, remote: Address | None, name: str) -> None:
+        self.link, self.remote, self.name = link, remote, name
+        self.peers: dict[Address, float] = {}
+
+    def targets(self, now: float, peer_t: float) -> list[Address]:
+        t = [a for a, seen in self.peers.items() if now - seen <= peer_t]
+        if self.remote is not None and self.remote not in t:
+            t.append(self.remote)
+        return t
+
+    def send(self, msgs: list, addrs: list[Address]) -> None:
+        if not msgs or not addrs:
+            return
+        data = b"".join(hil.pack(self.link.mav, m) for m in msgs)
+        for a in addrs:
+            self.link.send(data, a)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The `fcu` command line."""
+    p = argparse.ArgumentParser(prog="fcu", description="quadarm fcu: the thesis' adaptive sliding-mode attitude "
+                                "controller, in lockstep with the plant, with PX4-like ground links.")
+    p.add_argument("--instance", type=int, default=0, help="PX4-style instance N: ports + N, system id 1 + N")
+    p.add_argument("--plant", default=None, help="the plant's HIL address HOST:PORT (default 127.0.0.1:4560+N)")
+    p.add_argument("--gcs-port", type=int, default=None, help="ground-tool port to bind (default 18570+N)")
+    p.add_argument("--gcs-remote", type=int, default=GCS_REMOTE, help="ground-tool remote port (default 14550)")
+    p.add_argument("--api-port", type=int, default=None, help="API port to bind (default 14580+N)")
+    p.add_argument("--api-remote", type=int, default=None, help="API remote port (default 14540+N)")
+    p.add_argument("--bind", default="127.0.0.1", help="address to bind (default loopback)")
+    p.add_argument("--scenario", default=None, help="fly a named scenario's command profile (refuses ground "
+                   "commands that change state)")
+    p.add_argument("--controller", choices=("baseline", "adaptive"), default=None,
+                   help="with --scenario: which controller flies it (default: the scenario's first)")
+    p.add_argument("--params", default=None, help="load parameters from this file at start-up")
+    p.add_argument("--on-ground", action="store_true", help="start disarmed (the plant starts on the ground)")
+    p.add_argument("--stall-ms", type=float, default=500.0, help="stall timeout, wall ms (default 500)")
+    p.add_argument("--status-s", type=float, default=5.0, help="status line period, wall s (0: never)")
+    p.add_argument("--summary", default=None, help="write the exit summary as JSON to this file")
+    return p
+
+
+def _addr(s: str) -> Address:
+    host, _, port = s.rpartition(":")
+    return host or "127.0.0.1", int(port)
+
+
+class FcuProcess:
+    """The shell: HIL link to the plant, two ground links, the control core and the ground contract."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        n = args.instance
+        self.args = args
+        self.sysid = hil.system_id(n)
+        self.model = default_model()
+        self.plant_addr = _addr(args.plant) if args.plant else ("127.0.0.1", HIL_PORT + n)
+        self.ground = Ground(sysid=self.sysid, n_links=self.model.n_links, armed=not args.on_ground)
+        self.scenario = None
+        if args.params:
+            try:
+                self.ground.params.load(args.params)
+            except (OSError, ValueError) as exc:
+                raise SystemExit(f"fcu: --params: {exc}") from None
+        if args.scenario:
+            from fcu import scenarios
+            try:
+                self.scenario = scenarios.fcu_scenario(args.scenario, args.controller)
+            except (KeyError, ValueError) as exc:
+                raise SystemExit(f"fcu: {exc}") from None
+            for k, v in self.scenario.params.items():
+                self.ground.params.set(k, v)
+            self.ground.scenario_running = True
+        self.controller = ctl.Controller(gains_from_params(self.ground.params.controller_values()))
+        self._gains_version = self.ground.params.version
+        links = []
+        try:
+            self.hil = Link((args.bind, 0), self.sysid, hil.COMP_FCU, "fcu HIL client")
+            links.append(self.hil)
+            gp = GCS_PORT + n if args.gcs_port is None else args.gcs_port
+            ap = API_PORT + n if args.api_port is None else args.api_port
+            ar = API_REMOTE + n if args.api_remote is None else args.api_remote
+            g = Link((args.bind, gp), self.sysid, hil.COMP_FCU, "fcu ground-tool port")
+            links.append(g)
+            a = Link((args.bind, ap), self.sysid, hil.COMP_FCU, "fcu API port")
+        except PortInUse:
+            for lk in links:
+                lk.close()
+            raise
+        self.glinks = [GroundLink(g, ("127.0.0.1", args.gcs_remote) if args.gcs_remote else None, "ground"),
+                       GroundLink(a, ("127.0.0.1", ar) if ar else None, "api")]
+        self.stats = HilStats()
+        self.stop = Stop()
+        self.paired: Address | None = None
+        self.last_hil = -math.inf
+        self.stalled = False
+        self.pending: dict[int, dict[str, object]] = {}
+        self.last_t: int | None = None
+        self.last_answer = b""
+        self.load = 0.0
+        self.t_us = 0
+
+    def log(self, text: str) -> None:
+        print(f"fcu: {text}", flush=True)
+
+    # -- HIL --
+
+    def _on_hil(self, frames: list, addr: Address, now: float) -> None:
+        if self.paired is None or (self.stalled and addr != self.paired):
+            self.paired = addr
+            self.log(f"paired with plant at udp {addr[0]}:{addr[1]}")
+        elif addr != self.paired:
+            self.stats.rejected += len(frames)
+            return
+        self.last_hil = now
+        if self.stalled:
+            self.stalled = False
+            self.log("plant streaming again")
+        for m in frames:
+            kind = m.get_type()
+            if kind not in hil.FRAME_TYPES:
+                continue
+            if kind == "DEBUG_FLOAT_ARRAY" and m.array_id != hil.ARM_ARRAY_ID:
+                continue
+            t = int(m.time_usec)
+            slot = self.pending.setdefault(t, {})
+            slot[kind] = m
+            if len(slot) == 3:
+                del self.pending[t]
+                self._on_step(t, slot, now)
+        if len(self.pending) > 8:
+            for t in sorted(self.pending)[:-8]:
+                del self.pending[t]
+                self.stats.rejected += 1
+
+    def _on_step(self, t: int, s: dict[str, object], now: float) -> None:
+        st = self.stats
+        if self.last_t is not None and t == self.last_t:
+            st.repeats += 1
+            self.hil.send(self.last_answer, self.paired)
+            return
+        if self.last_t is not None and t < self.last_t:
+            if now - self._prev_hil < self.args.stall_ms * 1e-3:
+                st.stale += 1
+                return
+            st.resets += 1
+            self.controller.reset()
+            self.log(f"time went back from {self.last_t * 1e-6:.3f} s to {t * 1e-6:.3f} s after a stall: "
+                     "a new plant; controller state reset")
+        try:
+            meas = hil.decode_measurement(s["HIL_SENSOR"], s["HIL_STATE_QUATERNION"], s["DEBUG_FLOAT_ARRAY"],
+                                          self.model.n_links)
+        except ValueError:
+            st.rejected += 1
+            return
+        self.step(meas)
+
+    def step(self, meas: hil.Measurement) -> None:
+        """One control step for meas (the control core, unchanged), the answer, then the streams."""
+        g = self.ground
+        if g.params.version != self._gains_version:
+            self.controller.gains = gains_from_params(g.params.controller_values())
+            self._gains_version = g.params.version
+        core = meas.core()
+        g.in_flight = core.p_W[2] > self.model.gear_h + 0.05
+        target = self.scenario.target(core.t) if self.scenario is not None else g.target()
+        c0 = time.perf_counter()
+        out, diag = self.controller.step(core, target)
+        self.load = (time.perf_counter() - c0) / ctl.DT
+        omega_c, tau_c = (out.omega_c, out.tau_c) if g.armed else (np.zeros(4), np.zeros(self.model.n_links))
+        controls = hil.encode_controls(omega_c, tau_c, out.gripper)
+        self.last_answer = hil.encode_controls_msg(self.hil.mav, meas.time_us, controls, g.armed)
+        self.last_t = meas.time_us
+        self.t_us = meas.time_us
+        self.hil.send(self.last_answer, self.paired)
+        self.stats.steps += 1
+        tel = Telemetry(meas.time_us, meas, euler_from_quat(core.quat), omega_c, tau_c, diag.nn_delta, self.load)
+        msgs = g.streams(tel)
+        if msgs:
+            now = time.monotonic()
+            pt = g.params.values["GND_PEER_T"]
+            for gl in self.glinks:
+                gl.send(msgs, gl.targets(now, pt))
+
+    # -- ground --
+
+    def _dispatch(self, outs: list[Out], gl: GroundLink, now: float) -> None:
+        pt = self.ground.params.values["GND_PEER_T"]
+        reply = [o.msg for o in outs if o.to == "reply"]
+        every = [o.msg for o in outs if o.to == "all"]
+        gl.send(reply, gl.targets(now, pt))
+        for x in self.glinks:
+            x.send(every, x.targets(now, pt))
+
+    def poll_ground(self, now: float) -> None:
+        for gl in self.glinks:
+            while True:
+                frames, addr = gl.link.recv(0.0)
+                if addr is None:
+                    break
+                gl.peers[addr] = now
+                for m in frames:
+                    self._dispatch(self.ground.handle(m, now, self.t_us), gl, now)
+        self._dispatch(self.ground.tick(now), self.glinks[0], now)
+        for e in self.ground.events:
+            self.log(e)
+        self.ground.events.clear()
+
+    def heartbeat(self, now: float) -> None:
+        hb = self.ground.heartbeat()
+        pt = self.ground.params.values["GND_PEER_T"]
+        for gl in self.glinks:
+            gl.send([hb], gl.targets(now, pt))
+        if self.paired is None or self.stalled:
+            self.hil.send(hil.pack(self.hil.mav, hb), self.plant_addr)
+
+    def status(self) -> str:
+        st, c = self.stats, self.ground.counters
+        return (f"t={self.t_us * 1e-6:.2f} s  steps={st.steps}  repeats={st.repeats}  stale={st.stale}  "
+                f"rejected={st.rejected + self.hil.counters.bad_frames}  mode={self.ground.main_mode}  "
+                f"armed={int(self.ground.armed)}  refused cmd/target/param={c.refused_commands}/"
+                f"{c.refused_targets}/{c.refused_params + c.unknown_params}  other_system={c.other_system}  "
+                f"load={self.load:.2f}" + ("  STALLED" if self.stalled else ""))
+
+    def run(self) -> int:
+        a = [gl.link.address for gl in self.glinks]
+        self.log(f"system {self.sysid}: ground tools on udp {a[0][0]}:{a[0][1]}, API on udp {a[1][0]}:{a[1][1]}; "
+                 f"plant at udp {self.plant_addr[0]}:{self.plant_addr[1]}")
+        stall = self.args.stall_ms * 1e-3
+        status_s = self.args.status_s
+        t0 = time.monotonic()
+        next_hb = t0
+        next_poll = t0
+        next_status = t0 + status_s if status_s > 0 else math.inf
+        self._prev_hil = -math.inf
+        spin = 0.0
+        while not self.stop.requested:
+            frames, addr = self.hil.recv(0.01, spin)
+            now = time.monotonic()
+            if addr is not None:
+                spin = SPIN_S if now - self.last_hil < 0.001 else 0.0
+                self._prev_hil = self.last_hil
+                self._on_hil(frames, addr, now)
+            elif self.paired is not None and not self.stalled and now - self.last_hil > stall:
+                self.stalled = True
+                self.stats.stalls += 1
+                self.log(f"plant silent for {now - self.last_hil:.2f} s: stalled")
+            if now >= next_poll:
+                self.poll_ground(now)
+                next_poll = now + GROUND_POLL_S
+            if now >= next_hb:
+                self.heartbeat(now)
+                next_hb += 1.0
+                if next_hb < now:
+                    next_hb = now + 1.0
+            if now >= next_status:
+                self.log(self.status())
+                next_status = now + status_s
+        return self.finish(time.monotonic() - t0)
+
+    def finish(self, wall: float) -> int:
+        summary = {"process": "fcu", "system": self.sysid, "sim_time_s": self.t_us * 1e-6, "wall_s": wall,
+                   **asdict(self.stats), "bad_frames": self.hil.counters.bad_frames,
+                   "ground": asdict(self.ground.counters)}
+        self.log("summary: " + self.status() + f"  wall={wall:.2f} s")
+        if self.args.summary:
+            with open(self.args.summary, "w") as f:
+                json.dump(summary, f, indent=1)
+        for lk in [self.hil] + [gl.link for gl in self.glinks]:
+            lk.close()
+        return 0
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `fcu` console script."""
-    parser = argparse.ArgumentParser(prog="fcu", description="quadarm fcu process (not built yet: see the wire issue).")
-    parser.parse_args(argv)
-    print("fcu: the MAVLink process is not built yet; run 'gcs demo' for the interim plant-only demo.", file=sys.stderr)
-    return 2
+    args = build_parser().parse_args(argv)
+    try:
+        proc = FcuProcess(args)
+    except PortInUse as exc:
+        print(f"fcu: {exc}", file=sys.stderr)
+        return 2
+    return proc.run()
 
 
 if __name__ == "__main__":

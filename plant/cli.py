@@ -1,17 +1,278 @@
-"""The `plant` command line (its process shell is built by the wire issue)."""
+"""The `plant` process: serves the simulated vehicle to one fcu over the lockstep HIL protocol (spec/wire.md)."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import signal
 import sys
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from plant import hil
+from plant.link import Address, Link, PortInUse
+from plant.lockstep import PlantCore
+from plant.model import default_model
+from plant.payload import UNCERTAINTIES, Payload
+from plant.state import initial_state
+
+HIL_PORT = 4560
+SPIN_S = 0.0005                 # wall: poll for the answer this long before sleeping (see Link.recv)
+
+
+@dataclass
+class LinkStats:
+    """Lockstep counters of the plant's side."""
+
+    resends: int = 0
+    stale: int = 0            # answers for an earlier step (late duplicates)
+    rejected: int = 0         # frames from an unpaired address, or answers for a future step, or bad bytes
+    stalls: int = 0
+    pairings: int = 0
+
+
+class Stop:
+    """Set by SIGINT / SIGTERM: the loop finishes the step it is in and exits with a summary."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        signal.signal(signal.SIGINT, self._set)
+        signal.signal(signal.SIGTERM, self._set)
+
+    def _set(self, signum: int, frame: object) -> None:
+        self.requested = True
+
+
+def parse_speed(s: str) -> float:
+    """`--speed`: 1, N (times real time) or max (as fast as the pair goes: returns inf)."""
+    if s.strip().lower() == "max":
+        return float("inf")
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"speed must be a positive number or 'max', got {s!r}") from None
+    if not (v > 0 and np.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"speed must be a positive number or 'max', got {s!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The `plant` command line."""
+    p = argparse.ArgumentParser(prog="plant", description="quadarm plant: the simulated quadrotor + 2-DOF arm, "
+                                "served over UDP MAVLink 2 in lockstep with one fcu.")
+    p.add_argument("--instance", type=int, default=0, help="PX4-style instance N: port 4560+N, system id 1+N")
+    p.add_argument("--port", type=int, default=None, help="UDP port to bind (default 4560 + instance)")
+    p.add_argument("--bind", default="127.0.0.1", help="address to bind (default loopback)")
+    p.add_argument("--speed", type=parse_speed, default=1.0, help="1 (real time, default), N (N x real time), max")
+    p.add_argument("--scenario", default=None, help="a named scenario (its uncertainty, payload and start)")
+    p.add_argument("--uncertainty", choices=sorted(UNCERTAINTIES), default=None,
+                   help="additive moment uncertainty (thesis Eq. 4.4)")
+    p.add_argument("--payload-mass", type=float, default=None,
+                   help="mass (kg) of the payload the gripper can grab (default 0.3)")
+    p.add_argument("--on-ground", action="store_true", help="start disarmed on the ground instead of at 10 m")
+    p.add_argument("--duration", type=float, default=None, help="stop after this much simulated time (s)")
+    p.add_argument("--trajectory", default=None, help="record the full-rate trajectory to this .npy file")
+    p.add_argument("--summary", default=None, help="write the exit summary as JSON to this file")
+    p.add_argument("--resend-ms", type=float, default=50.0, help="resend timeout, wall ms (default 50)")
+    p.add_argument("--stall-ms", type=float, default=500.0, help="stall timeout, wall ms (default 500)")
+    p.add_argument("--status-s", type=float, default=5.0, help="status line period, wall s (0: never)")
+    return p
+
+
+def _scenario(args: argparse.Namespace):
+    """(delta, payload, held schedule, on_ground, duration) from --scenario and the scenario flags."""
+    delta = None
+    payload = Payload(0.3)
+    held = None
+    on_ground = args.on_ground
+    duration = args.duration
+    if args.scenario is not None:
+        from plant import scenarios
+        try:
+            sc = scenarios.plant_scenario(args.scenario)
+        except (KeyError, ValueError) as exc:
+            raise SystemExit(f"plant: {exc}") from None
+        delta, held, duration = sc.delta, sc.held, sc.duration if duration is None else duration
+        if sc.payload is not None:
+            payload = sc.payload
+    if args.uncertainty is not None:
+        delta = None if args.uncertainty == "none" else UNCERTAINTIES[args.uncertainty]
+    if args.payload_mass is not None:
+        try:
+            payload = Payload(args.payload_mass)
+        except ValueError as exc:
+            raise SystemExit(f"plant: {exc}") from None
+    return delta, payload, held, on_ground, duration
+
+
+class PlantProcess:
+    """The shell: pairs with one fcu, sends each step's datagram, waits for its answer, integrates."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.args = args
+        self.sysid = hil.system_id(args.instance)
+        port = HIL_PORT + args.instance if args.port is None else args.port
+        delta, payload, held, on_ground, self.duration = _scenario(args)
+        model = default_model()
+        self.core = PlantCore(model, initial_state(model, on_ground=on_ground), delta, payload, held)
+        self.link = Link((args.bind, port), self.sysid, hil.COMP_PLANT, "plant HIL port")
+        self.stats = LinkStats()
+        self.peer: Address | None = None
+        self.peer_sys: int | None = None
+        self.last_heard = 0.0
+        self.stalled = False
+        self.writer = None
+        if args.trajectory:
+            from plant.trajectory import TrajectoryWriter
+            self.writer = TrajectoryWriter(args.trajectory, model.n_links)
+        self.stop = Stop()
+        self.t_run0 = time.monotonic()
+
+    def log(self, text: str) -> None:
+        print(f"plant: {text}", flush=True)
+
+    def _pair(self, frames: list, addr: Address, now: float) -> bool:
+        """Pair with an fcu whose HEARTBEAT (component 1) is among frames; True if paired now."""
+        for m in frames:
+            if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == hil.COMP_FCU:
+                self.peer, self.peer_sys, self.last_heard = addr, m.get_srcSystem(), now
+                self.stats.pairings += 1
+                self.stalled = False
+                self.log(f"paired with fcu system {self.peer_sys} at udp {addr[0]}:{addr[1]}")
+                return True
+        return False
+
+    def wait_for_fcu(self) -> bool:
+        """Block until an fcu's heartbeat arrives (or a stop is asked)."""
+        a = self.link.address
+        self.log(f"listening on udp {a[0]}:{a[1]} (system {self.sysid}), waiting for an fcu")
+        while not self.stop.requested:
+            frames, addr = self.link.recv(0.1)
+            if addr is not None and self._pair(frames, addr, time.monotonic()):
+                return True
+        return False
+
+    def exchange(self, data: bytes, t_us: int) -> np.ndarray | None:
+        """Send step t_us's datagram until its answer comes; the answer's controls, or None on stop."""
+        link, st = self.link, self.stats
+        resend = self.args.resend_ms * 1e-3
+        stall = self.args.stall_ms * 1e-3
+        link.send(data, self.peer)
+        sent = time.monotonic()
+        while True:
+            now = time.monotonic()
+            wait = sent + resend - now
+            if wait <= 0.0:
+                if self.stop.requested:
+                    return None
+                if not self.stalled and now - self.last_heard > stall:
+                    self.stalled = True
+                    st.stalls += 1
+                    self.log(f"fcu silent for {now - self.last_heard:.2f} s: stalled at t={t_us * 1e-6:.4f} s")
+                link.send(data, self.peer)
+                st.resends += 1
+                sent = now
+                continue
+            frames, addr = link.recv(wait, SPIN_S)
+            if addr is None:
+                continue
+            if addr != self.peer:
+                if self.stalled and self._pair(frames, addr, now):
+                    link.send(data, self.peer)
+                    sent = now
+                else:
+                    st.rejected += len(frames) or 1
+                continue
+            self.last_heard = now
+            if self.stalled:
+                self.stalled = False
+                self.log("fcu answering again")
+            for m in frames:
+                if m.get_type() != "HIL_ACTUATOR_CONTROLS":
+                    continue
+                tu, controls, _armed = hil.decode_controls_msg(m)
+                if tu == t_us:
+                    if controls.shape != (hil.N_CONTROLS,) or not np.all(np.isfinite(controls)):
+                        st.rejected += 1
+                        continue
+                    return controls
+                if tu < t_us:
+                    st.stale += 1
+                else:
+                    st.rejected += 1
+
+    def status(self, wall: float) -> str:
+        c, st = self.core.counters, self.stats
+        t = self.core.t_us * 1e-6
+        rtf = t / wall if wall > 0 else 0.0
+        return (f"t={t:.2f} s  rtf={rtf:.2f}  steps={c.steps}  resends={st.resends}  stale={st.stale}  "
+                f"rejected={st.rejected + self.link.counters.bad_frames}  sat rotor/joint={c.sat_rotor}/"
+                f"{c.sat_joint}  vel_sat={c.vel_saturated}" + ("  STALLED" if self.stalled else ""))
+
+    def run(self) -> int:
+        """The lockstep loop until the duration is reached or a stop is asked; prints the summary."""
+        core = self.core
+        speed = self.args.speed
+        status_s = self.args.status_s
+        end_us = None if self.duration is None else int(round(self.duration * 1e6))
+        if not self.wait_for_fcu():
+            return self.finish(0.0)
+        t0 = time.monotonic()
+        base_us = core.t_us
+        next_status = t0 + status_s if status_s > 0 else float("inf")
+        while not self.stop.requested and (end_us is None or core.t_us < end_us):
+            t_us = core.t_us
+            if speed != float("inf"):
+                due = t0 + (t_us - base_us) * 1e-6 / speed
+                lag = due - time.monotonic()
+                if lag > 0:
+                    time.sleep(lag)
+                elif lag < -0.25:                       # fell behind (a stall): pace from here on
+                    t0, base_us = time.monotonic(), t_us
+            meas = core.measurement()
+            controls = self.exchange(hil.encode_measurement(self.link.mav, meas), t_us)
+            if controls is None:
+                break
+            if self.writer is not None:
+                self.writer.append(t_us, core.x, controls)
+            was_contact = core.contact
+            core.advance(controls)
+            if core.contact != was_contact:
+                self.log(("touchdown" if core.contact else "lift-off") + f" at t={core.t_us * 1e-6:.3f} s")
+            now = time.monotonic()
+            if now >= next_status:
+                self.log(self.status(now - t0))
+                next_status = now + status_s
+        return self.finish(time.monotonic() - t0)
+
+    def finish(self, wall: float) -> int:
+        """Close the trajectory file, print and (optionally) write the summary."""
+        if self.writer is not None:
+            self.writer.close()
+        c = self.core.counters
+        summary = {"process": "plant", "system": self.sysid, "sim_time_s": self.core.t_us * 1e-6,
+                   "wall_s": wall, "steps_per_s": c.steps / wall if wall > 0 else 0.0,
+                   **asdict(c), **asdict(self.stats), "bad_frames": self.link.counters.bad_frames,
+                   "trajectory": self.args.trajectory}
+        self.log("summary: " + self.status(wall) + f"  wall={wall:.2f} s  steps/s={summary['steps_per_s']:.0f}")
+        if self.args.summary:
+            with open(self.args.summary, "w") as f:
+                json.dump(summary, f, indent=1)
+        self.link.close()
+        return 0
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `plant` console script."""
-    parser = argparse.ArgumentParser(prog="plant", description="quadarm plant process (not built yet: see the wire issue).")
-    parser.parse_args(argv)
-    print("plant: the MAVLink process is not built yet; run 'gcs demo' for the interim plant-only demo.", file=sys.stderr)
-    return 2
+    args = build_parser().parse_args(argv)
+    try:
+        proc = PlantProcess(args)
+    except PortInUse as exc:
+        print(f"plant: {exc}", file=sys.stderr)
+        return 2
+    return proc.run()
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""The HIL contract between plant and fcu: what crosses the wire, in which frame, units and rounding (spec/wire.md).
+"""The HIL contract between plant and fcu: what crosses the wire, frames, units, rounding (spec/wire.md).
 
 One function turns a plant state into what the fcu receives (`measure`), one turns the fcu's output into what
 the plant applies (`encode_controls` / `decode_controls`). Both the lockstep MAVLink path and the in-process
@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink2
 
 from plant.params import VALUES
 
@@ -35,7 +36,7 @@ GRIPPER_CHANNEL = 6
 INT16_MAX = 32767
 
 
-# --- frame conversions (the only place they are written) -------------------------------------------------------
+# --- frame conversions (the only place they are written) ----------------------------------------------------
 
 def vec_to_mav(v: np.ndarray) -> np.ndarray:
     """A world NWU or body FLU vector (or body rates) to NED / FRD: (x, -y, -z)."""
@@ -85,7 +86,7 @@ def _cm_s(v: float) -> tuple[int, bool]:
     return c, False
 
 
-# --- plant -> fcu -----------------------------------------------------------------------------------------------
+# --- plant -> fcu -------------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class Measurement:
@@ -158,10 +159,10 @@ def measure(x: np.ndarray, time_us: int, n_links: int, accel_B: np.ndarray | Non
                        vel_saturated=sat)
 
 
-# --- fcu -> plant -----------------------------------------------------------------------------------------------
+# --- fcu -> plant -------------------------------------------------------------------------------------------
 
 def encode_controls(omega_c: np.ndarray, tau_c: np.ndarray, gripper: bool) -> np.ndarray:
-    """HIL_ACTUATOR_CONTROLS.controls (float32[16]): omega_c/OMEGA_MAX in [0,1], tau_c/TAU_MAX in [-1,1], grip."""
+    """HIL_ACTUATOR_CONTROLS.controls (float32[16]): omega_c/OMEGA_MAX, tau_c/TAU_MAX, gripper."""
     c = np.zeros(N_CONTROLS, dtype=np.float32)
     c[0:4] = np.clip(np.asarray(omega_c, dtype=float) / OMEGA_MAX, 0.0, 1.0)
     n = len(tau_c)
@@ -174,3 +175,99 @@ def decode_controls(controls: np.ndarray, n_links: int = 2) -> tuple[np.ndarray,
     """What the plant applies: (omega_c rad/s, tau_c N m, gripper held) from float32 controls."""
     c = np.asarray(controls, dtype=np.float32).astype(np.float64)
     return c[0:4] * OMEGA_MAX, c[4:4 + n_links] * TAU_MAX, bool(c[GRIPPER_CHANNEL] >= 0.5)
+
+
+# --- ids and the MAVLink encoding of the lockstep messages --------------------------------------------------
+
+COMP_FCU = 1                       # MAV_COMP_ID_AUTOPILOT1
+COMP_PLANT = 25                    # MAV_COMP_ID_USER1
+GCS_SYSTEM, GCS_COMPONENT = 255, 190
+ARM_NAME = "ARM"                   # DEBUG_FLOAT_ARRAY.name
+ARM_ARRAY_ID = 1                   # DEBUG_FLOAT_ARRAY.array_id
+LOCKSTEP_FLAG = 1                  # HIL_ACTUATOR_CONTROLS.flags bit 0
+MODE_ARMED = 128                   # HIL_ACTUATOR_CONTROLS.mode: MAV_MODE_FLAG_SAFETY_ARMED
+SENSOR_FIELDS = 0x3F               # HIL_SENSOR.fields_updated: x/y/z acc and x/y/z gyro
+FRAME_TYPES = ("HIL_SENSOR", "HIL_STATE_QUATERNION", "DEBUG_FLOAT_ARRAY")
+G_MG = 9.80665 / 1000.0            # m/s^2 per mG (HIL_STATE_QUATERNION x/y/zacc)
+
+
+def system_id(instance: int = 0) -> int:
+    """The vehicle's MAVLink system id for `--instance N` (fcu and plant share it): 1 + N."""
+    return 1 + int(instance)
+
+
+def mav_link(system: int, component: int) -> mavlink2.MAVLink:
+    """A MAVLink 2 encoder/parser with no file behind it (the shells own the sockets)."""
+    mav = mavlink2.MAVLink(None, srcSystem=system, srcComponent=component)
+    mav.robust_parsing = True
+    return mav
+
+
+def pack(mav: mavlink2.MAVLink, msg: mavlink2.MAVLink_message) -> bytes:
+    """One frame's bytes; advances the link's sequence number (pack() alone does not)."""
+    b = msg.pack(mav)
+    mav.seq = (mav.seq + 1) & 0xFF
+    return b
+
+
+def encode_measurement(mav: mavlink2.MAVLink, m: Measurement) -> bytes:
+    """The lockstep datagram of step m.time_us: HIL_SENSOR + HIL_STATE_QUATERNION + DEBUG_FLOAT_ARRAY "ARM".
+
+    Lossless: every number of `m` crosses in its own wire type, so `decode_measurement` gives `m` back.
+    """
+    t = m.time_us
+    a = [float(v) for v in m.accel]
+    g = [float(v) for v in m.gyro]
+    r = [float(v) for v in m.rates]
+    acc_mg = [max(-32767, min(32767, int(round(v / G_MG)))) for v in a]
+    sensor = mav.hil_sensor_encode(t, a[0], a[1], a[2], g[0], g[1], g[2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                   SENSOR_FIELDS)
+    state = mav.hil_state_quaternion_encode(t, [float(v) for v in m.quat], r[0], r[1], r[2],
+                                            m.lat, m.lon, m.alt, int(m.vel[0]), int(m.vel[1]), int(m.vel[2]),
+                                            0, 0, acc_mg[0], acc_mg[1], acc_mg[2])
+    data = [float(v) for v in m.arm] + [0.0] * (58 - m.arm.size)
+    arm = mav.debug_float_array_encode(t, ARM_NAME.encode(), ARM_ARRAY_ID, data)
+    return pack(mav, sensor) + pack(mav, state) + pack(mav, arm)
+
+
+def decode_measurement(sensor: object, state: object, arm: object, n_links: int) -> Measurement:
+    """The Measurement carried by the three frames of one step (inverse of `encode_measurement`).
+
+    Raises ValueError when the frames disagree on time_usec or the ARM array is not ours.
+    """
+    t = int(sensor.time_usec)
+    if state.time_usec != t or arm.time_usec != t:
+        raise ValueError(f"frames of different steps: {t}, {state.time_usec}, {arm.time_usec}")
+    if arm.array_id != ARM_ARRAY_ID:
+        raise ValueError(f"DEBUG_FLOAT_ARRAY array_id {arm.array_id}, expected {ARM_ARRAY_ID}")
+    vel = np.array([state.vx, state.vy, state.vz], dtype=np.int16)
+    sat = int(np.count_nonzero(np.abs(vel.astype(np.int32)) == INT16_MAX))
+    return Measurement(
+        time_us=t,
+        quat=np.array(state.attitude_quaternion, dtype=np.float32),
+        rates=np.array([state.rollspeed, state.pitchspeed, state.yawspeed], dtype=np.float32),
+        gyro=np.array([sensor.xgyro, sensor.ygyro, sensor.zgyro], dtype=np.float32),
+        accel=np.array([sensor.xacc, sensor.yacc, sensor.zacc], dtype=np.float32),
+        lat=int(state.lat), lon=int(state.lon), alt=int(state.alt), vel=vel,
+        arm=np.array(arm.data[:3 * n_links], dtype=np.float32),
+        vel_saturated=sat)
+
+
+def same_measurement(a: Measurement, b: Measurement) -> bool:
+    """Whether two measurements carry the same numbers, bit for bit."""
+    arrays = ("quat", "rates", "gyro", "accel", "vel", "arm")
+    return (a.time_us == b.time_us and (a.lat, a.lon, a.alt) == (b.lat, b.lon, b.alt)
+            and all(getattr(a, f).dtype == getattr(b, f).dtype
+                    and getattr(a, f).tobytes() == getattr(b, f).tobytes() for f in arrays))
+
+
+def encode_controls_msg(mav: mavlink2.MAVLink, time_us: int, controls: np.ndarray, armed: bool) -> bytes:
+    """HIL_ACTUATOR_CONTROLS for step time_us: lockstep flag set, the armed flag in `mode`."""
+    msg = mav.hil_actuator_controls_encode(int(time_us), [float(v) for v in controls],
+                                           MODE_ARMED if armed else 0, LOCKSTEP_FLAG)
+    return pack(mav, msg)
+
+
+def decode_controls_msg(msg: object) -> tuple[int, np.ndarray, bool]:
+    """(time_us, controls float32[16], armed) of a HIL_ACTUATOR_CONTROLS message."""
+    return int(msg.time_usec), np.array(msg.controls, dtype=np.float32), bool(msg.mode & MODE_ARMED)

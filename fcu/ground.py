@@ -1,0 +1,573 @@
+"""The vehicle's ground-station contract: modes, commands, parameters, streams (spec/wire.md, fcu <-> tools).
+
+`Ground` is the contract without I/O: `handle(msg, now)` takes one decoded MAVLink message from a ground tool
+and returns the messages to send back; `tick(now)` runs the wall-clock failsafes; `streams(t_us, telemetry)`
+returns the telemetry due at simulated time t_us; `target()` is what the control core is asked to track. Frame
+conversions come from `plant.hil` (the HIL contract): nothing is converted here a second time.
+
+| PX4 main mode | here |
+|---|---|
+| 7 STABILIZED | holds the last attitude target from any ground tool (PX4 takes sticks instead) |
+| 6 OFFBOARD | as PX4: entered only once a setpoint exists; setpoints lost for COM_OF_LOSS_T -> STABILIZED level |
+| 4.3 AUTO.LOITER (Hold) | accepted as STABILIZED level hold (what MAVSDK's offboard.stop() asks for) |
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mav
+
+from fcu import params as ctl_params
+from fcu.controller import Target
+from fcu.params import ParamDef
+from plant import hil
+from plant.frames import euler_from_quat, quat_from_euler
+
+MAIN_OFFBOARD, MAIN_STABILIZED, MAIN_AUTO, SUB_LOITER = 6, 7, 4, 3
+FORCE_DISARM = 21196                 # PX4's force value for MAV_CMD_COMPONENT_ARM_DISARM param2
+QUAT_UNIT_TOL = 1e-3                 # |‖q‖ - 1| accepted as unit (float32 senders normalise imperfectly)
+FLYING_ALT_M = 0.05                  # above landing-gear height: in flight (disarm needs force)
+STATUSTEXT_REPEAT_S = 1.0            # the same refusal text is repeated at most this often (it is always counted)
+FW_VERSION = (0 << 24) | (1 << 16) | (0 << 8) | 255   # 0.1.0 official
+
+CAPABILITIES = (mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
+                | mav.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                | mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT)
+
+#: Parameters of the ground link (served with the controller's table, after it).
+GROUND_PARAMS: tuple[ParamDef, ...] = (
+    ParamDef("COM_OF_LOSS_T", 1.0, 0.1, 60.0, "s", "offboard setpoint loss timeout (wall): then STABILIZED level",
+             "PX4"),
+    ParamDef("GND_PEER_T", 5.0, 1.0, 600.0, "s", "a ground peer silent this long stops getting streams (wall)",
+             "spec/wire.md"),
+)
+
+#: Default stream rates (Hz, simulated time); SET_MESSAGE_INTERVAL changes them.
+DEFAULT_RATES: dict[int, float] = {
+    mav.MAVLINK_MSG_ID_ATTITUDE: 50.0,
+    mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 50.0,
+    mav.MAVLINK_MSG_ID_ATTITUDE_TARGET: 10.0,
+    mav.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: 10.0,
+    mav.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
+    mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 10.0,
+    mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 5.0,
+    mav.MAVLINK_MSG_ID_HOME_POSITION: 0.0,
+}
+
+ACCEPTED, DENIED, UNSUPPORTED, FAILED = (mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED,
+                                         mav.MAV_RESULT_UNSUPPORTED, mav.MAV_RESULT_FAILED)
+
+
+def custom_mode(main: int, sub: int = 0) -> int:
+    """PX4's custom_mode layout: main mode << 16 | sub mode << 24."""
+    return (int(main) << 16) | (int(sub) << 24)
+
+
+def mode_of(custom: int) -> tuple[int, int]:
+    """(main, sub) of a PX4-layout custom_mode."""
+    return (custom >> 16) & 0xFF, (custom >> 24) & 0xFF
+
+
+def _name(s: str | bytes) -> str:
+    if isinstance(s, bytes):
+        s = s.decode("ascii", "replace")
+    return s.split("\x00", 1)[0]
+
+
+# --- parameters -------------------------------------------------------------------------------------------------
+
+class ParamStore:
+    """The served parameters: the controller's table then the ground link's, stable order, REAL32 values."""
+
+    def __init__(self, defs: tuple[ParamDef, ...] = ctl_params.PARAMS + GROUND_PARAMS) -> None:
+        self.defs = defs
+        self.index = {p.name: i for i, p in enumerate(defs)}
+        self.values: dict[str, float] = {p.name: hil_f32(p.default) for p in defs}
+        self.version = 0          # bumped on every accepted change (the shell rebuilds the gains)
+
+    def __len__(self) -> int:
+        return len(self.defs)
+
+    def validate(self, name: str, value: float) -> float:
+        """The accepted float32 value, or ValueError saying why not."""
+        if name in ctl_params.BY_NAME:
+            return ctl_params.validate(name, value)
+        p = self.defs[self.index[name]] if name in self.index else None
+        if p is None:
+            raise ValueError(f"unknown parameter {name!r}")
+        v = float(value)
+        if not math.isfinite(v):
+            raise ValueError(f"{name}: refused non-finite value {v!r}")
+        v = hil_f32(v)
+        if not hil_f32(p.min) <= v <= hil_f32(p.max):
+            raise ValueError(f"{name}: {v:g} is out of range [{p.min:g}, {p.max:g}] {p.unit}")
+        return v
+
+    def set(self, name: str, value: float) -> float:
+        """Set one parameter (ValueError if refused); returns the value in force."""
+        v = self.validate(name, value)
+        if v != self.values[name]:
+            self.values[name] = v
+            self.version += 1
+        return v
+
+    def controller_values(self) -> dict[str, float]:
+        """The controller's parameters (for `gains_from_params`)."""
+        return {n: v for n, v in self.values.items() if n in ctl_params.BY_NAME}
+
+    def save(self, path: str | Path, sysid: int = 1) -> None:
+        """Write every parameter in QGroundControl's .params format (tab-separated, REAL32 = 9)."""
+        lines = ["# quadarm fcu parameters", "# Vehicle-Id\tComponent-Id\tName\tValue\tType"]
+        lines += [f"{sysid}\t{hil.COMP_FCU}\t{p.name}\t{self.values[p.name]!r}\t9" for p in self.defs]
+        Path(path).write_text("\n".join(lines) + "\n")
+
+    def load(self, path: str | Path) -> list[str]:
+        """Read a .params file (QGroundControl's 5 columns, or `NAME VALUE` lines); all-or-nothing.
+
+        Returns the names set; raises ValueError naming the first bad line.
+        """
+        new = {}
+        for i, line in enumerate(Path(path).read_text().splitlines(), 1):
+            s = line.strip()
+            if not s or s.startswith("#"):
+                continue
+            f = s.split()
+            name, value = (f[2], f[3]) if len(f) >= 5 else (f[0], f[1]) if len(f) == 2 else (None, None)
+            if name is None:
+                raise ValueError(f"{path}:{i}: expected 'NAME VALUE' or QGroundControl's 5 columns")
+            try:
+                new[name] = self.validate(name, float(value))
+            except ValueError as exc:
+                raise ValueError(f"{path}:{i}: {exc}") from None
+        for n, v in new.items():
+            self.set(n, v)
+        return list(new)
+
+
+def hil_f32(v: float) -> float:
+    """A value rounded to REAL32, as it crosses the wire."""
+    return float(np.float32(v))
+
+
+# --- telemetry the shell hands over after each control step ----------------------------------------------------
+
+@dataclass
+class Telemetry:
+    """One control step's numbers for the streams (MAVLink frames where marked)."""
+
+    time_us: int
+    meas: hil.Measurement                  # the wire measurement (FRD/NED)
+    euler_thesis: np.ndarray               # rad, thesis frame (from the measured quaternion)
+    omega_c: np.ndarray                    # rad/s, rotor speed commands
+    tau_c: np.ndarray                      # N m, joint torque commands
+    nn_delta: np.ndarray                   # N m, thesis body frame
+    load: float                            # control-step compute time / 2.5 ms
+
+
+@dataclass
+class Counters:
+    """Refusals and other events the ground side counts."""
+
+    commands: int = 0
+    refused_commands: int = 0
+    refused_targets: int = 0
+    refused_params: int = 0
+    unknown_params: int = 0
+    other_system: int = 0
+    setpoints: int = 0
+    failsafes: int = 0
+
+
+@dataclass
+class Out:
+    """A message to send: to the link it came from (`reply`) or to every ground link (`all`)."""
+
+    msg: mav.MAVLink_message
+    to: str = "reply"
+
+
+@dataclass
+class Ground:
+    """The ground-station side of the vehicle: state machine for modes, targets, commands, params, streams."""
+
+    sysid: int = 1
+    n_links: int = 2
+    armed: bool = True
+    main_mode: int = MAIN_STABILIZED
+    sub_mode: int = 0
+    scenario_running: bool = False
+    params: ParamStore = field(default_factory=ParamStore)
+    counters: Counters = field(default_factory=Counters)
+    q_target_ned: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
+    thrust: float | None = None
+    q_joint: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    gripper: bool = False
+    last_setpoint: float = -math.inf       # wall time of the last accepted SET_ATTITUDE_TARGET
+    in_flight: bool = True
+    rates: dict[int, float] = field(default_factory=lambda: dict(DEFAULT_RATES))
+    _next_due: dict[int, int] = field(default_factory=dict)
+    _said: dict[str, float] = field(default_factory=dict)
+    events: list[str] = field(default_factory=list)     # texts for the shell's console log
+
+    # -- what the controller tracks --
+
+    def target(self) -> Target:
+        """The target in force, in the thesis' frames (filtered: ground targets are steps)."""
+        euler = euler_from_quat(hil.quat_from_mav(self.q_target_ned))
+        return Target(euler=euler, filtered=True, thrust=self.thrust, q=self.q_joint.copy(),
+                      q_dot=np.zeros(self.n_links), gripper=self.gripper)
+
+    def custom_mode(self) -> int:
+        return custom_mode(self.main_mode, self.sub_mode)
+
+    def heartbeat(self) -> mav.MAVLink_message:
+        """HEARTBEAT: quadrotor, autopilot GENERIC, PX4-layout custom_mode."""
+        base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mav.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
+        status = mav.MAV_STATE_ACTIVE if self.armed else mav.MAV_STATE_STANDBY
+        return mav.MAVLink_heartbeat_message(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_GENERIC, base,
+                                             self.custom_mode(), status, 3)
+
+    def statustext(self, text: str, severity: int = mav.MAV_SEVERITY_INFO, now: float | None = None) -> list[Out]:
+        """A STATUSTEXT to every link (a repeated text at most once per STATUSTEXT_REPEAT_S)."""
+        now = time.monotonic() if now is None else now
+        if now - self._said.get(text, -math.inf) < STATUSTEXT_REPEAT_S:
+            return []
+        self._said[text] = now
+        self.events.append(text)
+        return [Out(mav.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0), "all")]
+
+    def _refuse(self, text: str, now: float) -> list[Out]:
+        return self.statustext(text, mav.MAV_SEVERITY_WARNING, now)
+
+    # -- incoming messages --
+
+    def _for_us(self, msg: object) -> bool:
+        ts = getattr(msg, "target_system", 0)
+        if ts not in (0, self.sysid):
+            self.counters.other_system += 1
+            return False
+        return True
+
+    def handle(self, msg: object, now: float, t_us: int = 0) -> list[Out]:
+        """Answer one message from a ground tool (now: wall time, s; t_us: simulated time)."""
+        kind = msg.get_type()
+        h = _HANDLERS.get(kind)
+        if h is None:
+            return []
+        if kind not in ("HEARTBEAT", "TIMESYNC") and not self._for_us(msg):
+            return []
+        return h(self, msg, now, t_us)
+
+    def _set_attitude_target(self, m: object, now: float, t_us: int) -> list[Out]:
+        mask = int(m.type_mask)
+        if self.scenario_running:
+            self.counters.refused_targets += 1
+            return self._refuse("attitude target refused: scenario running", now)
+        q = np.array(m.q, dtype=float)
+        thrust = float(m.thrust)
+        ignore_att, ignore_thr = bool(mask & 128), bool(mask & 64)
+        if ignore_att and (mask & 7) != 7:
+            self.counters.refused_targets += 1
+            return self._refuse("body-rate targets are not supported", now)
+        if not ignore_att:
+            nq = float(np.linalg.norm(q)) if np.all(np.isfinite(q)) else math.nan
+            if not (abs(nq - 1.0) <= QUAT_UNIT_TOL):
+                self.counters.refused_targets += 1
+                return self._refuse(f"attitude target refused: |q|={nq:.4g} not unit", now)
+        if not ignore_thr and not (0.0 <= thrust <= 1.0):
+            self.counters.refused_targets += 1
+            return self._refuse(f"attitude target refused: thrust {thrust:.4g} not in [0,1]", now)
+        if not ignore_att:
+            self.q_target_ned = q / np.linalg.norm(q)
+        self.thrust = None if ignore_thr else thrust
+        self.last_setpoint = now
+        self.counters.setpoints += 1
+        return []
+
+    def _command(self, m: object, now: float, t_us: int) -> list[Out]:
+        """COMMAND_LONG and COMMAND_INT: one COMMAND_ACK each, with an honest result."""
+        c = self.counters
+        c.commands += 1
+        if m.get_type() == "COMMAND_INT":
+            p = [m.param1, m.param2, m.param3, m.param4, float(m.x), float(m.y), m.z]
+        else:
+            p = [m.param1, m.param2, m.param3, m.param4, m.param5, m.param6, m.param7]
+        cmd = int(m.command)
+        result, extra = self._dispatch(cmd, p, now, t_us)
+        if result != ACCEPTED:
+            c.refused_commands += 1
+        ack = mav.MAVLink_command_ack_message(cmd, result, 0, 0, m.get_srcSystem(), m.get_srcComponent())
+        return [Out(ack)] + extra
+
+    def _dispatch(self, cmd: int, p: list[float], now: float, t_us: int) -> tuple[int, list[Out]]:
+        changes_state = cmd in (mav.MAV_CMD_DO_SET_MODE, mav.MAV_CMD_COMPONENT_ARM_DISARM,
+                                mav.MAV_CMD_DO_SET_ACTUATOR, mav.MAV_CMD_DO_GRIPPER)
+        if changes_state and self.scenario_running:
+            return DENIED, self._refuse("command refused: scenario running", now)
+        if cmd == mav.MAV_CMD_DO_SET_MODE:
+            return self._set_mode(p, now)
+        if cmd == mav.MAV_CMD_COMPONENT_ARM_DISARM:
+            return self._arm_disarm(p, now)
+        if cmd == mav.MAV_CMD_DO_SET_ACTUATOR:
+            return self._set_actuator(p, now)
+        if cmd == mav.MAV_CMD_DO_GRIPPER:
+            action = p[1]
+            if action not in (0.0, 1.0):
+                return DENIED, self._refuse(f"gripper action {action} is not 0 or 1", now)
+            self.gripper = action == 1.0
+            return ACCEPTED, self.statustext("gripper: grab" if self.gripper else "gripper: release", now=now)
+        if cmd == mav.MAV_CMD_REQUEST_MESSAGE:
+            return self._request_message(p[0], t_us)
+        if cmd == mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            return ACCEPTED, [Out(self.autopilot_version())]
+        if cmd == mav.MAV_CMD_SET_MESSAGE_INTERVAL:
+            return self._set_interval(p[0], p[1])
+        if cmd == mav.MAV_CMD_GET_MESSAGE_INTERVAL:
+            mid = int(p[0]) if math.isfinite(p[0]) else -1
+            if mid not in self.rates:
+                return UNSUPPORTED, []
+            r = self.rates[mid]
+            iv = int(round(1e6 / r)) if r > 0 else -1
+            return ACCEPTED, [Out(mav.MAVLink_message_interval_message(mid, iv))]
+        return UNSUPPORTED, []
+
+    def _set_mode(self, p: list[float], now: float) -> tuple[int, list[Out]]:
+        base = int(p[0]) if math.isfinite(p[0]) else 0
+        main = int(p[1]) if math.isfinite(p[1]) else -1
+        sub = int(p[2]) if math.isfinite(p[2]) else 0
+        if not base & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return UNSUPPORTED, self._refuse("set mode: only custom (PX4-layout) modes", now)
+        if main == MAIN_STABILIZED:
+            changed = self.main_mode != MAIN_STABILIZED
+            self.main_mode, self.sub_mode = MAIN_STABILIZED, 0
+            return ACCEPTED, self.statustext("mode: STABILIZED", now=now) if changed else []
+        if main == MAIN_OFFBOARD:
+            if not self.setpoint_fresh(now):
+                return DENIED, self._refuse("OFFBOARD refused: no attitude setpoint yet", now)
+            changed = self.main_mode != MAIN_OFFBOARD
+            self.main_mode, self.sub_mode = MAIN_OFFBOARD, 0
+            return ACCEPTED, self.statustext("mode: OFFBOARD", now=now) if changed else []
+        if main == MAIN_AUTO and sub == SUB_LOITER:
+            self.level_hold()
+            return ACCEPTED, self.statustext("Hold: STABILIZED level, holding altitude", now=now)
+        return UNSUPPORTED, self._refuse(f"mode {main}.{sub} is not supported (6, 7)", now)
+
+    def setpoint_fresh(self, now: float) -> bool:
+        return now - self.last_setpoint <= self.params.values["COM_OF_LOSS_T"]
+
+    def level_hold(self) -> None:
+        """STABILIZED, level attitude at the present yaw target, altitude hold.
+
+        (The 3-2-1 Euler <-> quaternion formulas are the same in any frame pair, so they apply to NED/FRD too.)
+        """
+        yaw = euler_from_quat(self.q_target_ned)[2]
+        self.q_target_ned = quat_from_euler(0.0, 0.0, float(yaw))
+        self.thrust = None
+        self.main_mode, self.sub_mode = MAIN_STABILIZED, 0
+
+    def _arm_disarm(self, p: list[float], now: float) -> tuple[int, list[Out]]:
+        arm, force = p[0], p[1] == FORCE_DISARM
+        if arm == 1.0:
+            changed = not self.armed
+            self.armed = True
+            return ACCEPTED, self.statustext("armed", now=now) if changed else []
+        if arm == 0.0:
+            if self.in_flight and self.armed and not force:
+                return DENIED, self._refuse("disarm refused: in flight (force: 21196)", now)
+            changed = self.armed
+            self.armed = False
+            return ACCEPTED, self.statustext("disarmed" + (" (forced)" if force else ""), now=now) if changed \
+                else []
+        return DENIED, self._refuse(f"arm/disarm: param1 {arm} is not 0 or 1", now)
+
+    def _set_actuator(self, p: list[float], now: float) -> tuple[int, list[Out]]:
+        if p[6] not in (0.0,) and math.isfinite(p[6]):
+            return DENIED, self._refuse("set actuator: only actuator set 0 (param7 = 0)", now)
+        q = self.q_joint.copy()
+        lim = self.params.values["ARM_QMAX"]
+        for i in range(min(self.n_links, 2)):
+            v = p[i]
+            if math.isnan(v):
+                continue                       # NaN: leave this actuator as it is (MAVLink)
+            qi = v * math.pi
+            if not (math.isfinite(qi) and abs(qi) <= lim + 1e-6):
+                return DENIED, self._refuse(f"joint {i + 1} target {math.degrees(qi):.1f} deg beyond "
+                                            f"+-{math.degrees(lim):.0f} deg", now)
+            q[i] = qi
+        self.q_joint = q
+        return ACCEPTED, []
+
+    def _request_message(self, mid_f: float, t_us: int) -> tuple[int, list[Out]]:
+        mid = int(mid_f) if math.isfinite(mid_f) else -1
+        if mid == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+            return ACCEPTED, [Out(self.autopilot_version())]
+        if mid == mav.MAVLINK_MSG_ID_HOME_POSITION:
+            return ACCEPTED, [Out(self.home_position(t_us))]
+        if mid == mav.MAVLINK_MSG_ID_HEARTBEAT:
+            return ACCEPTED, [Out(self.heartbeat())]
+        if mid in self.rates and self._last_tel is not None:
+            return ACCEPTED, [Out(m) for m in self.stream_message(mid, self._last_tel)]
+        return UNSUPPORTED, []
+
+    def _set_interval(self, mid_f: float, iv: float) -> tuple[int, list[Out]]:
+        mid = int(mid_f) if math.isfinite(mid_f) else -1
+        if mid not in self.rates or not math.isfinite(iv):
+            return UNSUPPORTED, []
+        if iv == -1:
+            self.rates[mid] = 0.0
+        elif iv == 0:
+            self.rates[mid] = DEFAULT_RATES[mid]
+        elif iv > 0:
+            self.rates[mid] = min(400.0, 1e6 / iv)
+        else:
+            return DENIED, []
+        self._next_due.pop(mid, None)
+        return ACCEPTED, []
+
+    def autopilot_version(self) -> mav.MAVLink_message:
+        return mav.MAVLink_autopilot_version_message(CAPABILITIES, FW_VERSION, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8,
+                                                     0, 0, self.sysid, [0] * 18)
+
+    def home_position(self, t_us: int) -> mav.MAVLink_message:
+        return mav.MAVLink_home_position_message(int(round(hil.HOME_LAT_DEG * 1e7)), int(round(hil.HOME_LON_DEG
+                                                 * 1e7)), int(round(hil.HOME_ALT_M * 1e3)), 0.0, 0.0, 0.0,
+                                                 [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, int(t_us))
+
+    # -- parameters --
+
+    def _param_value(self, i: int) -> Out:
+        p = self.params.defs[i]
+        return Out(mav.MAVLink_param_value_message(p.name.encode(), self.params.values[p.name],
+                                                   mav.MAV_PARAM_TYPE_REAL32, len(self.params), i), "reply")
+
+    def _param_list(self, m: object, now: float, t_us: int) -> list[Out]:
+        return [self._param_value(i) for i in range(len(self.params))]
+
+    def _param_read(self, m: object, now: float, t_us: int) -> list[Out]:
+        if m.param_index >= 0:
+            if m.param_index >= len(self.params):
+                return self._refuse(f"no parameter with index {m.param_index}", now)
+            return [self._param_value(m.param_index)]
+        name = _name(m.param_id)
+        if name not in self.params.index:
+            self.counters.unknown_params += 1
+            return self._refuse(f"unknown parameter {name}", now)
+        return [self._param_value(self.params.index[name])]
+
+    def _param_set(self, m: object, now: float, t_us: int) -> list[Out]:
+        name = _name(m.param_id)
+        if name not in self.params.index:
+            self.counters.unknown_params += 1
+            return self._refuse(f"unknown parameter {name}", now)
+        i = self.params.index[name]
+        if self.scenario_running:
+            self.counters.refused_params += 1
+            return [self._param_value(i)] + self._refuse(f"{name} not set: scenario running", now)
+        try:
+            self.params.set(name, float(m.param_value))
+        except ValueError as exc:
+            self.counters.refused_params += 1
+            return [self._param_value(i)] + self._refuse(str(exc), now)
+        return [self._param_value(i)]
+
+    def _mission_list(self, m: object, now: float, t_us: int) -> list[Out]:
+        return [Out(mav.MAVLink_mission_count_message(m.get_srcSystem(), m.get_srcComponent(), 0,
+                                                      getattr(m, "mission_type", 0)))]
+
+    def _timesync(self, m: object, now: float, t_us: int) -> list[Out]:
+        if m.tc1 != 0:
+            return []
+        return [Out(mav.MAVLink_timesync_message(int(t_us) * 1000 + 1, m.ts1))]
+
+    def _heartbeat(self, m: object, now: float, t_us: int) -> list[Out]:
+        return []
+
+    # -- wall-clock failsafes --
+
+    def tick(self, now: float) -> list[Out]:
+        """OFFBOARD setpoint loss (COM_OF_LOSS_T, wall): back to STABILIZED level hold."""
+        if self.main_mode == MAIN_OFFBOARD and not self.setpoint_fresh(now):
+            self.level_hold()
+            self.counters.failsafes += 1
+            return self.statustext("offboard setpoints lost: STABILIZED level hold", mav.MAV_SEVERITY_WARNING, now)
+        return []
+
+    # -- streams on simulated time --
+
+    _last_tel: Telemetry | None = None
+
+    def streams(self, tel: Telemetry) -> list[mav.MAVLink_message]:
+        """The stream messages due at tel.time_us (each stream at its rate, on simulated time)."""
+        self._last_tel = tel
+        t = tel.time_us
+        out: list[mav.MAVLink_message] = []
+        for mid, rate in self.rates.items():
+            if rate <= 0.0:
+                continue
+            due = self._next_due.get(mid)
+            if due is None or t >= due:
+                period = int(round(1e6 / rate))
+                self._next_due[mid] = (t // period + 1) * period
+                out.extend(self.stream_message(mid, tel))
+        return out
+
+    def stream_message(self, mid: int, tel: Telemetry) -> list[mav.MAVLink_message]:
+        """The message(s) of one stream for this telemetry."""
+        ms = tel.time_us // 1000 & 0xFFFFFFFF
+        m = tel.meas
+        rates = [float(v) for v in m.rates]
+        if mid == mav.MAVLINK_MSG_ID_ATTITUDE:
+            e = hil.euler_to_mav(tel.euler_thesis)
+            return [mav.MAVLink_attitude_message(ms, float(e[0]), float(e[1]), float(e[2]), *rates)]
+        if mid == mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION:
+            q = [float(v) for v in m.quat]
+            return [mav.MAVLink_attitude_quaternion_message(ms, *q, *rates, [0.0] * 4)]
+        if mid == mav.MAVLINK_MSG_ID_ATTITUDE_TARGET:
+            mask = 7 | (64 if self.thrust is None else 0)
+            return [mav.MAVLink_attitude_target_message(ms, mask, [float(v) for v in self.q_target_ned], 0.0, 0.0,
+                                                        0.0, float(self.thrust or 0.0))]
+        if mid == mav.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS:
+            a = [float(v) for v in tel.omega_c] + [float(v) for v in tel.tau_c]
+            return [mav.MAVLink_actuator_output_status_message(tel.time_us, len(a), a + [0.0] * (32 - len(a)))]
+        if mid == mav.MAVLINK_MSG_ID_SYS_STATUS:
+            load = max(0, min(1000, int(round(tel.load * 1000))))
+            return [mav.MAVLink_sys_status_message(0, 0, 0, load, 65535, -1, -1, 0, 0, 0, 0, 0, 0, 0, 0, 0)]
+        if mid == mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT:
+            n = self.n_links
+            arm = m.arm
+            nn = hil.vec_to_mav(tel.nn_delta)
+            vals = [("Q1", arm[0]), ("Q2", arm[1] if n > 1 else 0.0), ("Q1_C", self.q_joint[0]),
+                    ("Q2_C", self.q_joint[1] if n > 1 else 0.0), ("NN_DX", nn[0]), ("NN_DY", nn[1]),
+                    ("NN_DZ", nn[2])]
+            return [mav.MAVLink_named_value_float_message(ms, k.encode(), float(v)) for k, v in vals]
+        if mid == mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
+            hdg = int(round(math.degrees(-tel.euler_thesis[2]) * 100)) % 36000
+            rel = m.alt - int(round(hil.HOME_ALT_M * 1000))
+            return [mav.MAVLink_global_position_int_message(ms, m.lat, m.lon, m.alt, rel, int(m.vel[0]),
+                                                            int(m.vel[1]), int(m.vel[2]), hdg)]
+        if mid == mav.MAVLINK_MSG_ID_HOME_POSITION:
+            return [self.home_position(tel.time_us)]
+        return []
+
+    def load_params(self, values: Mapping[str, float]) -> None:
+        for k, v in values.items():
+            self.params.set(k, v)
+
+
+_HANDLERS = {
+    "SET_ATTITUDE_TARGET": Ground._set_attitude_target,
+    "COMMAND_LONG": Ground._command,
+    "COMMAND_INT": Ground._command,
+    "PARAM_REQUEST_LIST": Ground._param_list,
+    "PARAM_REQUEST_READ": Ground._param_read,
+    "PARAM_SET": Ground._param_set,
+    "MISSION_REQUEST_LIST": Ground._mission_list,
+    "TIMESYNC": Ground._timesync,
+    "HEARTBEAT": Ground._heartbeat,
+}

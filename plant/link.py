@@ -1,0 +1,114 @@
+"""A lean MAVLink 2 UDP endpoint: one socket read per datagram, `parse_buffer`, the caller dispatches."""
+
+from __future__ import annotations
+
+import errno
+import socket
+import time
+from dataclasses import dataclass
+
+from plant.hil import mav_link
+
+Address = tuple[str, int]
+MAX_DATAGRAM = 65535
+
+
+class PortInUse(OSError):
+    """The UDP port a process must bind is taken (the message names it)."""
+
+
+@dataclass
+class LinkCounters:
+    """What a link has seen: datagrams, frames, and frames it could not parse."""
+
+    datagrams_in: int = 0
+    frames_in: int = 0
+    bad_frames: int = 0
+    datagrams_out: int = 0
+
+
+class Link:
+    """One UDP socket bound to `bind` (port 0: any free port) with its own MAVLink 2 encoder/parser.
+
+    `recv(timeout)` does one socket read and returns the frames of that datagram with the sender's address;
+    `send(data, addr)` sends bytes. Nothing here knows any message type: the caller dispatches on get_type().
+    """
+
+    def __init__(self, bind: Address, system: int, component: int, what: str = "link") -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self.sock.bind(bind)
+        except OSError as exc:
+            self.sock.close()
+            if exc.errno == errno.EADDRINUSE:
+                raise PortInUse(f"udp {bind[0]}:{bind[1]} ({what}) is already in use by another process: "
+                                f"stop it, or pick another port (or --instance N)") from None
+            raise PortInUse(f"cannot bind udp {bind[0]}:{bind[1]} ({what}): {exc.strerror}") from None
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        self.address: Address = self.sock.getsockname()
+        self.mav = mav_link(system, component)
+        self.counters = LinkCounters()
+        self._timeout: float | None = -1.0
+
+    def _read(self, timeout: float | None) -> tuple[bytes, Address] | None:
+        if timeout != self._timeout:
+            self.sock.settimeout(timeout)
+            self._timeout = timeout
+        try:
+            return self.sock.recvfrom(MAX_DATAGRAM)
+        except (TimeoutError, BlockingIOError):
+            return None
+        except ConnectionRefusedError:        # an ICMP error from an earlier send to a closed port
+            return None
+
+    def recv(self, timeout: float | None, spin: float = 0.0) -> tuple[list, Address | None]:
+        """The frames of the next datagram and its sender, or ([], None) on timeout (seconds; 0 polls).
+
+        spin: first poll without sleeping for up to this long (s). A sleeping receiver costs ~150 us of wake-up
+        per datagram on a small VM; a peer that answers within the window is read at once.
+        """
+        got = None
+        if spin > 0.0:
+            end = time.perf_counter() + min(spin, timeout if timeout is not None else spin)
+            while got is None:
+                got = self._read(0.0)
+                if got is None and time.perf_counter() >= end:
+                    break
+            if got is None and timeout is not None:
+                timeout = max(0.0, timeout - spin)
+        if got is None:
+            got = self._read(timeout)
+            if got is None:
+                return [], None
+        data, addr = got
+        c = self.counters
+        c.datagrams_in += 1
+        mav = self.mav
+        try:
+            msgs = mav.parse_buffer(data) or []
+        except Exception:                     # pymavlink raises MAVError (or worse) on some garbage
+            msgs = []
+            c.bad_frames += 1
+        if mav.buf_len() > 0:           # a truncated frame: a datagram holds whole frames, drop the rest
+            mav.buf, mav.buf_index, mav.expected_length = bytearray(), 0, 8
+            c.bad_frames += 1
+        good = []
+        for m in msgs:
+            if m.get_type() == "BAD_DATA":
+                c.bad_frames += 1
+            else:
+                good.append(m)
+        c.frames_in += len(good)
+        return good, addr
+
+    def send(self, data: bytes, addr: Address) -> None:
+        """Send one datagram; a peer that went away (ICMP port unreachable) is not an error."""
+        try:
+            self.sock.sendto(data, addr)
+            self.counters.datagrams_out += 1
+        except (ConnectionRefusedError, BlockingIOError):
+            pass
+
+    def close(self) -> None:
+        """Close the socket."""
+        self.sock.close()

@@ -1,0 +1,93 @@
+"""The plant side of one lockstep step, without I/O: measure the state, apply the fcu's answer, integrate.
+
+The process shell (`plant.cli`) moves the bytes; this holds the state and the counters, and calls only the
+contract's rounding (`plant.hil`) and the validated physics (`plant.dynamics`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from plant import dynamics
+from plant.frames import R_from_quat
+from plant.hil import Measurement, decode_controls, measure
+from plant.model import Model
+from plant.payload import Payload, Uncertainty
+from plant.state import Layout
+
+
+@dataclass
+class PlantCounters:
+    """What the plant reports: steps, saturations, ground events."""
+
+    steps: int = 0
+    sat_rotor: int = 0          # rotor commands clipped (per rotor, per step)
+    sat_joint: int = 0          # joint torque commands clipped (per joint, per step)
+    vel_saturated: int = 0      # int16 cm/s velocity components that saturated on the wire
+    touchdowns: int = 0
+    liftoffs: int = 0
+
+
+class PlantCore:
+    """State, time and scenario of the simulated vehicle; one `advance` per fcu answer.
+
+    delta: additive body moment (thesis Eq. 4.4), None for none. payload: the object the gripper can hold.
+    held: if given, when the payload is held as a function of simulated time (a scripted schedule, which
+    overrides the gripper channel); otherwise the payload is held while controls[6] says grab.
+    """
+
+    def __init__(self, model: Model, x0: np.ndarray, delta: Uncertainty | None = None,
+                 payload: Payload | None = None, held: Callable[[float], bool] | None = None,
+                 ground: bool = True) -> None:
+        self.model = model
+        self.lay = Layout(model.n_links)
+        self.x = np.array(x0, dtype=float)
+        self.t_us = 0
+        self.delta = delta
+        self.payload = payload
+        self._payload6 = None if payload is None else payload.spatial_inertia(model)
+        self.held = held
+        self.ground = ground
+        self.holding = False
+        self.contact = False
+        self.counters = PlantCounters()
+        self._v_prev = self.x[self.lay.v_W].copy()
+        self._accel_B = self._specific_force(np.zeros(3))
+
+    def _specific_force(self, a_W: np.ndarray) -> np.ndarray:
+        """Accelerometer reading (m/s^2, body FLU): R_WB^T (a_W - g_W)."""
+        g_W = np.array([0.0, 0.0, -self.model.g])
+        return R_from_quat(self.x[self.lay.quat]).T @ (a_W - g_W)
+
+    def measurement(self) -> Measurement:
+        """What the fcu receives for the current step (the contract's one rounding); call once per step."""
+        m = measure(self.x, self.t_us, self.model.n_links, self._accel_B)
+        self.counters.vel_saturated += m.vel_saturated
+        return m
+
+    def advance(self, controls: np.ndarray) -> dynamics.StepResult:
+        """Integrate from t_k to t_k+1 with the fcu's float32 controls held; returns the step's result."""
+        omega_c, tau_c, grip = decode_controls(controls, self.model.n_links)
+        t = self.t_us * 1e-6
+        self.holding = self.held(t) if self.held is not None else grip
+        payload = self._payload6 if (self.holding and self._payload6 is not None) else None
+        r = dynamics.step(self.model, self.x, omega_c, tau_c, self.t_us, dynamics.DT_US, self.delta, payload,
+                          self.ground)
+        c = self.counters
+        c.steps += 1
+        c.sat_rotor += r.sat_rotor
+        c.sat_joint += r.sat_joint
+        if r.contact and not self.contact:
+            c.touchdowns += 1
+        elif self.contact and not r.contact:
+            c.liftoffs += 1
+        self.contact = r.contact
+        v = r.x[self.lay.v_W]
+        self.x = r.x
+        self.t_us += dynamics.DT_US
+        self._accel_B = self._specific_force((v - self._v_prev) / (dynamics.DT_US * 1e-6))
+        self._v_prev = v.copy()
+        return r
