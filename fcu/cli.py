@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from fcu import controller as ctl
+from fcu import scenarios
 from fcu.ground import Ground, Out, Telemetry
 from fcu.params import gains_from_params
 from plant import hil
@@ -102,12 +103,12 @@ class FcuProcess:
             except (OSError, ValueError) as exc:
                 raise SystemExit(f"fcu: --params: {exc}") from None
         if args.scenario:
-            from fcu import scenarios
             try:
-                self.scenario = scenarios.fcu_scenario(args.scenario, args.controller)
-            except (KeyError, ValueError) as exc:
+                self.scenario = scenarios.get(args.scenario)
+                overrides = self.scenario.params(args.controller or self.scenario.controllers[0])
+            except ValueError as exc:
                 raise SystemExit(f"fcu: {exc}") from None
-            for k, v in self.scenario.params.items():
+            for k, v in overrides.items():
                 self.ground.params.set(k, v)
             self.ground.scenario_running = True
         self.controller = ctl.Controller(gains_from_params(self.ground.params.controller_values()))
@@ -202,7 +203,7 @@ class FcuProcess:
             self._gains_version = g.params.version
         core = meas.core()
         g.in_flight = core.p_W[2] > self.model.gear_h + 0.05
-        target = self.scenario.target(core.t) if self.scenario is not None else g.target()
+        target = self.scenario.target(meas.time_us) if self.scenario is not None else g.target()
         c0 = time.perf_counter()
         out, diag = self.controller.step(core, target)
         self.load = (time.perf_counter() - c0) / ctl.DT

@@ -7,15 +7,15 @@ import json
 import signal
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from plant import hil
+from plant import hil, scenarios
 from plant.link import Address, Link, PortInUse
 from plant.lockstep import PlantCore
 from plant.model import default_model
-from plant.payload import UNCERTAINTIES, Payload
+from plant.payload import UNCERTAINTIES, Payload, PayloadSchedule
 from plant.state import initial_state
 
 HIL_PORT = 4560
@@ -66,11 +66,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=None, help="UDP port to bind (default 4560 + instance)")
     p.add_argument("--bind", default="127.0.0.1", help="address to bind (default loopback)")
     p.add_argument("--speed", type=parse_speed, default=1.0, help="1 (real time, default), N (N x real time), max")
-    p.add_argument("--scenario", default=None, help="a named scenario (its uncertainty, payload and start)")
+    p.add_argument("--scenario", default=None, help="a named scenario: 1..7, payload, free (default: free, a "
+                   "gripper grasp picks up 0.3 kg)")
     p.add_argument("--uncertainty", choices=sorted(UNCERTAINTIES), default=None,
                    help="additive moment uncertainty (thesis Eq. 4.4)")
     p.add_argument("--payload-mass", type=float, default=None,
-                   help="mass (kg) of the payload the gripper can grab (default 0.3)")
+                   help="mass (kg) of the scenario's payload (default 0.3)")
     p.add_argument("--on-ground", action="store_true", help="start disarmed on the ground instead of at 10 m")
     p.add_argument("--duration", type=float, default=None, help="stop after this much simulated time (s)")
     p.add_argument("--trajectory", default=None, help="record the full-rate trajectory to this .npy file")
@@ -81,30 +82,24 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _scenario(args: argparse.Namespace):
-    """(delta, payload, held schedule, on_ground, duration) from --scenario and the scenario flags."""
-    delta = None
-    payload = Payload(0.3)
-    held = None
-    on_ground = args.on_ground
-    duration = args.duration
-    if args.scenario is not None:
-        from plant import scenarios
-        try:
-            sc = scenarios.plant_scenario(args.scenario)
-        except (KeyError, ValueError) as exc:
-            raise SystemExit(f"plant: {exc}") from None
-        delta, held, duration = sc.delta, sc.held, sc.duration if duration is None else duration
-        if sc.payload is not None:
-            payload = sc.payload
+def _scenario(args: argparse.Namespace) -> tuple[scenarios.PlantScenario, float | None]:
+    """The plant scenario from --scenario (default "free") and the scenario flags; and the run's duration."""
+    try:
+        sc = scenarios.get(args.scenario or "free")
+    except ValueError as exc:
+        raise SystemExit(f"plant: {exc}") from None
+    delta, payload = sc.delta, sc.payload
     if args.uncertainty is not None:
         delta = None if args.uncertainty == "none" else UNCERTAINTIES[args.uncertainty]
     if args.payload_mass is not None:
         try:
-            payload = Payload(args.payload_mass)
+            p = Payload(args.payload_mass)
         except ValueError as exc:
-            raise SystemExit(f"plant: {exc}") from None
-    return delta, payload, held, on_ground, duration
+            raise SystemExit(f"plant: --payload-mass: {exc}") from None
+        payload = PayloadSchedule(p, payload.intervals if payload is not None else ())
+    if delta is not sc.delta or payload is not sc.payload:
+        sc = replace(sc, name=sc.name + "+flags", delta=delta, payload=payload, _inertia={})
+    return sc, args.duration
 
 
 class PlantProcess:
@@ -114,9 +109,9 @@ class PlantProcess:
         self.args = args
         self.sysid = hil.system_id(args.instance)
         port = HIL_PORT + args.instance if args.port is None else args.port
-        delta, payload, held, on_ground, self.duration = _scenario(args)
+        sc, self.duration = _scenario(args)
         model = default_model()
-        self.core = PlantCore(model, initial_state(model, on_ground=on_ground), delta, payload, held)
+        self.core = PlantCore(model, initial_state(model, on_ground=args.on_ground), sc)
         self.link = Link((args.bind, port), self.sysid, hil.COMP_PLANT, "plant HIL port")
         self.stats = LinkStats()
         self.peer: Address | None = None

@@ -6,7 +6,6 @@ contract's rounding (`plant.hil`) and the validated physics (`plant.dynamics`).
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,7 +14,8 @@ from plant import dynamics
 from plant.frames import R_from_quat
 from plant.hil import Measurement, decode_controls, measure
 from plant.model import Model
-from plant.payload import Payload, Uncertainty
+from plant.payload import NO_PAYLOAD
+from plant.scenarios import PlantScenario
 from plant.state import Layout
 
 
@@ -34,23 +34,18 @@ class PlantCounters:
 class PlantCore:
     """State, time and scenario of the simulated vehicle; one `advance` per fcu answer.
 
-    delta: additive body moment (thesis Eq. 4.4), None for none. payload: the object the gripper can hold.
-    held: if given, when the payload is held as a function of simulated time (a scripted schedule, which
-    overrides the gripper channel); otherwise the payload is held while controls[6] says grab.
+    scenario: the plant's half of a named scenario (plant.scenarios): its uncertainty Delta(t) and the payload,
+    held by schedule or while the gripper channel says hold. The step is `plant.dynamics.Plant`'s, the same
+    arithmetic the in-process path (gcs.sim) uses.
     """
 
-    def __init__(self, model: Model, x0: np.ndarray, delta: Uncertainty | None = None,
-                 payload: Payload | None = None, held: Callable[[float], bool] | None = None,
-                 ground: bool = True) -> None:
+    def __init__(self, model: Model, x0: np.ndarray, scenario: PlantScenario, ground: bool = True) -> None:
         self.model = model
         self.lay = Layout(model.n_links)
         self.x = np.array(x0, dtype=float)
         self.t_us = 0
-        self.delta = delta
-        self.payload = payload
-        self._payload6 = None if payload is None else payload.spatial_inertia(model)
-        self.held = held
-        self.ground = ground
+        self.scenario = scenario
+        self.plant = dynamics.Plant(model, scenario.delta, ground)
         self.holding = False
         self.contact = False
         self.counters = PlantCounters()
@@ -71,11 +66,9 @@ class PlantCore:
     def advance(self, controls: np.ndarray) -> dynamics.StepResult:
         """Integrate from t_k to t_k+1 with the fcu's float32 controls held; returns the step's result."""
         omega_c, tau_c, grip = decode_controls(controls, self.model.n_links)
-        t = self.t_us * 1e-6
-        self.holding = self.held(t) if self.held is not None else grip
-        payload = self._payload6 if (self.holding and self._payload6 is not None) else None
-        r = dynamics.step(self.model, self.x, omega_c, tau_c, self.t_us, dynamics.DT_US, self.delta, payload,
-                          self.ground)
+        I_p = self.scenario.payload_inertia(self.model, self.t_us, grip)
+        self.holding = I_p is not NO_PAYLOAD
+        r = self.plant.step(self.x, omega_c, tau_c, self.t_us, I_p)
         c = self.counters
         c.steps += 1
         c.sat_rotor += r.sat_rotor
