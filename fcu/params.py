@@ -79,8 +79,6 @@ PARAMS: tuple[ParamDef, ...] = (
              "3.44"),
     ParamDef("NN_WMAX", 10.0, 1e-3, 1e4, "-", "projection bound W_M on ||W||_F", "3.42"),
     ParamDef("NN_VMAX", 10.0, 1e-3, 1e4, "-", "projection bound V_M on ||V||_F", "3.42"),
-    ParamDef("NN_V0_SCALE", 0.1, 0.0, 10.0, "-", "initial hidden weights V(0) = scale * N(0,1) draws",
-             "spec/control.md"),
     ParamDef("NN_SEED", 0.0, 0.0, 16777216.0, "-", "seed of the initial hidden weights (an integer)",
              "spec/control.md"),
     ParamDef("ALT_HOLD", 1.0, 0.0, 1.0, "bool", "a target without thrust holds altitude (1) or flies the "
@@ -98,6 +96,10 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("ALT_ACC_MAX", 5.0, 0.1, 20.0, "m/s^2", "altitude hold: largest vertical acceleration command "
              "(also bounds the integral)", "spec/control.md"),
 )
+
+#: V(0) = V0_SCALE * default_rng(NN_SEED).standard_normal((7, 3)) (spec/control.md). A constant, not a parameter,
+#: so it is exactly 0.1 (a REAL32 parameter would be 0.1000000015).
+V0_SCALE = 0.1
 
 BY_NAME: dict[str, ParamDef] = {p.name: p for p in PARAMS}
 assert len(BY_NAME) == len(PARAMS) and all(len(p.name) <= 16 for p in PARAMS)
@@ -172,7 +174,6 @@ class NNGains:
     kappa: float
     W_max: float
     V_max: float
-    V0_scale: float
     seed: int
 
 
@@ -205,7 +206,7 @@ class Gains:
         from fcu import kernels  # local: kernels imports numba
 
         object.__setattr__(self, "packed", kernels.pack_gains(self))
-        V0 = self.nn.V0_scale * np.random.default_rng(self.nn.seed).standard_normal((7, 3))
+        V0 = V0_SCALE * np.random.default_rng(self.nn.seed).standard_normal((7, 3))
         V0.setflags(write=False)
         object.__setattr__(self, "V0", V0)
 
@@ -235,7 +236,7 @@ def gains_from_params(values: Mapping[str, float] | None = None) -> Gains:
                    v["SMC_EPS"], v["SMC_TAU_F"])
     arm = ArmGains(pair("ARM_KP"), pair("ARM_KI"), pair("ARM_KD"), pair("ARM_Z0"), v["ARM_QMAX"])
     nn = NNGains(v["NN_ENABLE"] >= 0.5, v["NN_GAMMA_W"], v["NN_GAMMA_V"], v["NN_KAPPA"], v["NN_WMAX"],
-                 v["NN_VMAX"], v["NN_V0_SCALE"], int(v["NN_SEED"]))
+                 v["NN_VMAX"], int(v["NN_SEED"]))
     alt = AltGains(v["ALT_HOLD"] >= 0.5, v["ALT_COS_MIN"], v["ALT_KP"], v["ALT_VEL_KP"], v["ALT_VEL_KI"],
                    v["ALT_VZ_MAX"], v["ALT_ACC_MAX"])
     return Gains(smc, arm, nn, alt, dict(v))
@@ -255,7 +256,7 @@ def params_from_gains(g: Gains) -> dict[str, float]:
         out[f"{prefix}_1"], out[f"{prefix}_2"] = float(arr[0]), float(arr[1])
     out["ARM_QMAX"] = g.arm.q_max
     out.update(NN_ENABLE=float(g.nn.enable), NN_GAMMA_W=g.nn.gamma_w, NN_GAMMA_V=g.nn.gamma_v,
-               NN_KAPPA=g.nn.kappa, NN_WMAX=g.nn.W_max, NN_VMAX=g.nn.V_max, NN_V0_SCALE=g.nn.V0_scale,
+               NN_KAPPA=g.nn.kappa, NN_WMAX=g.nn.W_max, NN_VMAX=g.nn.V_max,
                NN_SEED=float(g.nn.seed))
     out.update(ALT_HOLD=float(g.alt.hold), ALT_COS_MIN=g.alt.cos_min, ALT_KP=g.alt.Kp_z, ALT_VEL_KP=g.alt.Kp_vz,
                ALT_VEL_KI=g.alt.Ki_vz, ALT_VZ_MAX=g.alt.vz_max, ALT_ACC_MAX=g.alt.acc_max)

@@ -110,14 +110,16 @@ class RunResult:
 
 
 def run(scenario_name: str, controller: str = "baseline", duration_s: float = 20.0,
-        params: dict[str, float] | None = None, model: Model | None = None) -> RunResult:
+        params: dict[str, float] | None = None, model: Model | None = None,
+        plant_scenario: pscen.PlantScenario | None = None) -> RunResult:
     """Fly one scenario with one controller in-process for duration_s of simulated time (400 Hz steps).
 
     params: parameter overrides on top of the scenario's (e.g. {"SMC_EPS": 0.2}); model: the plant (the fcu's
-    nominal model is always the thesis' default vehicle without payload).
+    nominal model is always the thesis' default vehicle without payload); plant_scenario: replaces the named
+    scenario's plant half (uncertainty, payload) for experiments beyond the named ones.
     """
     fs = fscen.get(scenario_name)
-    ps = pscen.get(scenario_name)
+    ps = plant_scenario or pscen.get(scenario_name)
     if not (math.isfinite(duration_s) and duration_s > 0):
         raise ValueError(f"duration_s must be a positive number of seconds, got {duration_s!r}")
     gains = gains_from_params({**fs.params(controller), **(params or {})})
