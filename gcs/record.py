@@ -1,0 +1,47 @@
+"""Recordings of in-process runs: a `gcs.sim.RunResult` logged into rerun (truth, controller side, raw command)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from plant import hil, rrlog
+from plant import scenarios as pscen
+from plant.model import Model, default_model
+from plant.rrlog import CMD, EULER_AXES, Recorder, Series, euler_path, send_series
+
+
+def raw_command_series() -> tuple[Series, ...]:
+    """The raw (unfiltered) Euler command that the score is taken against."""
+    return tuple(Series(euler_path(a, "raw"), (f"{a} raw cmd (scored)",), "deg", CMD, ((160, 160, 160),))
+                 for a in EULER_AXES)
+
+
+def log_run(recorder: Recorder, res: object, model: Model | None = None) -> None:
+    """Log one in-process run (a `gcs.sim.RunResult`) at full rate: one row per control step on `sim_time`.
+
+    Traces the result does not carry (the body-rate command `Omega_c`, the compute `load`) are logged as NaN
+    (a gap in the plot) until `gcs.sim` records them.
+    """
+    model = model or default_model()
+    ps = pscen.get(res.scenario)
+    truth = recorder.truth(model)
+    ctrl = recorder.control(model.n_links)
+    K = int(res.time_us.size)
+    nan3 = np.full((K, 3), np.nan)
+    omega_cmd = getattr(res, "Omega_c", None)
+    omega_cmd = nan3 if omega_cmd is None else omega_cmd
+    load = getattr(res, "load", None)
+    load = np.full(K, np.nan) if load is None else load
+    for k in range(K):
+        t_us = int(res.time_us[k])
+        t = t_us * 1e-6
+        delta = None if ps.delta is None else ps.delta(t)
+        held = ps.payload is not None and not ps.grasp_by_gripper and ps.payload.held(t)
+        truth.log_step(t_us, res.x[k], delta, held)
+        ctrl.log_step(t_us, res.euler_cmd_filtered[k], omega_cmd[k], res.q_cmd[k], res.tau_c[k], res.omega_c[k],
+                      res.nn_delta[k], res.sigma1[k], res.sigma2[k], float(load[k]))
+    series = raw_command_series()
+    rrlog.log_styles(recorder.rec, series)
+    send_series(recorder.rec, series, res.time_us, np.degrees(hil.euler_to_mav(res.euler_cmd.T)).T)
+    truth.flush()
+    ctrl.flush()
