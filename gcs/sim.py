@@ -19,12 +19,12 @@ from pathlib import Path
 import numpy as np
 
 from fcu import controller as ctl
+from fcu import kernels as K
 from fcu import scenarios as fscen
 from fcu.params import gains_from_params
 from plant import hil
 from plant import scenarios as pscen
 from plant.dynamics import DT_US, Plant
-from plant.frames import euler_from_quat
 from plant.model import Model, default_model
 from plant.state import Layout, initial_state
 
@@ -136,49 +136,40 @@ def run(scenario_name: str, controller: str = "baseline", duration_s: float = 20
     X = np.full((steps, lay.size), np.nan)
     E = np.full((steps, 3), np.nan)
     EC = np.full((steps, 3), np.nan)
-    ECF = np.full((steps, 3), np.nan)
     QC = np.full((steps, n), np.nan)
     OM = np.full((steps, 4), np.nan)
     TC = np.full((steps, n), np.nan)
-    S1 = np.full((steps, 3), np.nan)
-    S2 = np.full((steps, 3), np.nan)
-    NN = np.full((steps, 3), np.nan)
-    WN = np.full(steps, np.nan)
-    VN = np.full(steps, np.nan)
-    counts = {"sat_rotor": 0, "sat_joint": 0, "sat_rotor_plant": 0, "projections": 0, "fallback_steps": 0,
-              "nonfinite_steps": 0, "contact_steps": 0, "vel_saturated": 0}
+    D = np.zeros((steps, K.DIAG_SIZE))
+    sat_plant = contact = vel_sat = 0
     for k in range(steps):
         t_us = int(T[k])
         X[k] = x
-        E[k] = euler_from_quat(x[lay.quat])                       # score sample: true state, start of step
-        EC[k] = fs.raw_command(t_us)
+        K.euler_from_quat(x[lay.quat], E[k])                     # score sample: true state, start of step
         m = hil.measure(x, t_us, n)
-        counts["vel_saturated"] += m.vel_saturated
+        vel_sat += m.vel_saturated
         target = fs.target(t_us)
+        EC[k] = target.euler                                     # the raw command
         cs, out, diag = ctl.step(cs, gains, m.core(), target, nominal)
         wc, tc, grip = hil.decode_controls(hil.encode_controls(out.omega_c, out.tau_c, out.gripper), n)
         res = plant.step(x, wc, tc, t_us, ps.payload_inertia(model, t_us, grip))
         x = res.x
-        d = diag.d
-        ECF[k] = d[ctl.K.D_PHI_C:ctl.K.D_PHI_C + 3]
+        D[k] = diag.d
         QC[k] = target.q
         OM[k] = wc
         TC[k] = tc
-        S1[k] = d[ctl.K.D_SIGMA1:ctl.K.D_SIGMA1 + 3]
-        S2[k] = d[ctl.K.D_SIGMA2:ctl.K.D_SIGMA2 + 3]
-        NN[k] = d[ctl.K.D_NN:ctl.K.D_NN + 3]
-        WN[k] = d[ctl.K.D_WNORM]
-        VN[k] = d[ctl.K.D_VNORM]
-        counts["sat_rotor"] += int(d[ctl.K.D_SAT_ROTOR])
-        counts["sat_joint"] += int(d[ctl.K.D_SAT_JOINT])
-        counts["projections"] += int(d[ctl.K.D_PROJ])
-        counts["fallback_steps"] += int(d[ctl.K.D_FALLBACK])
-        counts["nonfinite_steps"] += int(d[ctl.K.D_NONFINITE])
-        counts["sat_rotor_plant"] += res.sat_rotor
-        counts["contact_steps"] += int(res.contact)
+        sat_plant += res.sat_rotor
+        contact += res.contact
         if not np.all(np.isfinite(x)):
             break                       # the rest of the traces stay NaN: reported as non-finite
+    counts = {"sat_rotor": int(D[:, K.D_SAT_ROTOR].sum()), "sat_joint": int(D[:, K.D_SAT_JOINT].sum()),
+              "sat_rotor_plant": sat_plant, "projections": int(D[:, K.D_PROJ].sum()),
+              "fallback_steps": int(D[:, K.D_FALLBACK].sum()), "nonfinite_steps": int(D[:, K.D_NONFINITE].sum()),
+              "contact_steps": int(contact), "vel_saturated": vel_sat}
+
+    def v3(i: int) -> np.ndarray:
+        return D[:, i:i + 3].copy()
     return RunResult(scenario=fs.name, controller=controller, params=dict(gains.values), seed=gains.nn.seed,
                      gamma=fs.gamma if controller == "adaptive" else None, time_us=T, x=X, euler=E, euler_cmd=EC,
-                     euler_cmd_filtered=ECF, q_cmd=QC, omega_c=OM, tau_c=TC, sigma1=S1, sigma2=S2, nn_delta=NN,
-                     W_norm=WN, V_norm=VN, counts=counts, version=version())
+                     euler_cmd_filtered=v3(K.D_PHI_C), q_cmd=QC, omega_c=OM, tau_c=TC, sigma1=v3(K.D_SIGMA1),
+                     sigma2=v3(K.D_SIGMA2), nn_delta=v3(K.D_NN), W_norm=D[:, K.D_WNORM].copy(),
+                     V_norm=D[:, K.D_VNORM].copy(), counts=counts, version=version())
