@@ -7,7 +7,7 @@ import importlib
 import sys
 
 #: Each module has `register(subparsers)`, which adds its subcommands and sets `func(args) -> int` on them.
-SUBCOMMANDS = ("gcs.demo", "gcs.reproduce")
+SUBCOMMANDS = ("gcs.demo", "gcs.reproduce", "gcs.commands", "gcs.sitl", "gcs.case")
 
 
 class UserError(Exception):

@@ -1,53 +1,126 @@
-"""`gcs demo`, interim: a plant-only hover-and-drop flight that prints a short summary (until the wire lands)."""
+"""`gcs demo`: start plant + fcu, fly a scripted ~30 s profile over MAVLink as a user would, print an RMS summary."""
 
 from __future__ import annotations
 
 import argparse
+import math
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mav
 
-from plant import dynamics
-from plant.model import default_model
-from plant.state import Layout, State, initial_state
+from gcs.cli import UserError
+from gcs.client import Vehicle, quat_ned, result_name
+from gcs.sitl import Pair, Ports, add_pair_flags
+from plant import hil
+
+#: (sim time s, what a user does, roll pitch yaw deg or None, joints deg or None, gripper or None)
+PROFILE: tuple[tuple[float, str, tuple[float, float, float] | None, tuple[float, float] | None, str | None], ...] = (
+    (1.0, "hover level", (0.0, 0.0, 0.0), None, None),
+    (3.0, "roll +10 deg (drifts east)", (10.0, 0.0, 0.0), None, None),
+    (7.0, "pitch +10 deg (drifts south)", (0.0, 10.0, 0.0), None, None),
+    (11.0, "yaw 30 deg, level", (0.0, 0.0, 30.0), None, None),
+    (15.0, "arm to q1 30 deg (left)", (0.0, 0.0, 30.0), (30.0, 0.0), None),
+    (18.0, "grab the 0.3 kg payload", None, (30.0, 0.0), "grab"),
+    (20.0, "carry it: arm q1 -30, q2 20", (5.0, 0.0, 30.0), (-30.0, 20.0), None),
+    (24.0, "release, arm home", (0.0, 0.0, 0.0), (0.0, 0.0), "release"),
+    (30.0, "end", None, None, None),
+)
 
 
-def run_hover_drop(hover_s: float = 5.0, drop_s: float = 1.0) -> dict[str, float]:
-    """Hover with the rotors at hover speed, then cut them: returns drift in hover and the drop figures."""
-    model = default_model()
-    lay = Layout(model.n_links)
-    x = initial_state(model)
-    z0 = float(x[lay.p_W][2])
-    w_h = np.full(4, model.omega_hover)
-    tau0 = np.zeros(model.n_links)
-    t_us = 0
-    n_hover = int(round(hover_s / (dynamics.DT_US * 1e-6)))
-    for _ in range(n_hover):
-        x = dynamics.step(model, x, w_h, tau0, t_us).x
-        t_us += dynamics.DT_US
-    drift = float(np.linalg.norm(x[lay.p_W] - [0.0, 0.0, z0]))
-    z1 = float(x[lay.p_W][2])
-    for _ in range(int(round(drop_s / (dynamics.DT_US * 1e-6)))):
-        x = dynamics.step(model, x, np.zeros(4), tau0, t_us).x
-        t_us += dynamics.DT_US
-    s = State.from_vector(x)
-    return {"hover_s": hover_s, "hover_drift_m": drift, "drop_s": drop_s, "drop_m": z1 - float(s.p_W[2]),
-            "rotor_speed_end": float(s.omega.mean()), "steps": n_hover + int(round(drop_s / 0.0025))}
+def fly_profile(v: Vehicle, quiet: bool = False) -> list[dict[str, float]]:
+    """Send the profile's commands at their simulated times; returns per-segment RMS of the tracking errors."""
+    segs: list[dict[str, float]] = []
+    cur: dict[str, list] = {"att": [], "q": []}
+    att_target = np.zeros(3)
+    q_target = np.zeros(2)
+    q_meas = [0.0, 0.0]
+
+    def t_sim() -> float:
+        a = v.last.get("ATTITUDE")
+        return -1.0 if a is None else a.time_boot_ms * 1e-3
+
+    def sample(m: object) -> None:
+        k = m.get_type()
+        if k == "ATTITUDE":
+            e = np.degrees([m.roll, m.pitch, m.yaw]) - att_target
+            e[2] = (e[2] + 180.0) % 360.0 - 180.0
+            cur["att"].append(float(np.dot(e, e)))
+        elif k == "NAMED_VALUE_FLOAT":
+            name = m.name if isinstance(m.name, str) else m.name.decode()
+            name = name.rstrip("\x00")
+            if name in ("Q1", "Q2"):
+                q_meas[int(name[1]) - 1] = math.degrees(m.value)
+                if name == "Q2":
+                    d = np.array(q_meas) - q_target
+                    cur["q"].append(float(np.dot(d, d)))
+
+    v.on_message = sample
+    for i, (t, what, att, joints, grip) in enumerate(PROFILE):
+        while t_sim() < t:
+            v.poll(0.05)
+        if i > 0:
+            prev = PROFILE[i - 1]
+            segs.append({"from_s": prev[0], "to_s": t, "what": prev[1],
+                         "att_rms_deg": math.sqrt(np.mean(cur["att"])) if cur["att"] else math.nan,
+                         "joint_rms_deg": math.sqrt(np.mean(cur["q"])) if cur["q"] else math.nan})
+            cur = {"att": [], "q": []}
+        if att is None and joints is None and grip is None:
+            break
+        if not quiet:
+            print(f"  t={t_sim():5.1f} s  {what}")
+        if att is not None:
+            v.send(mav.MAVLink_set_attitude_target_message(0, v.sysid, hil.COMP_FCU, 7 | 64, quat_ned(*att),
+                                                           0.0, 0.0, 0.0, 0.0))
+            att_target = np.array(att, dtype=float)
+        if joints is not None:
+            r = v.command(mav.MAV_CMD_DO_SET_ACTUATOR, math.radians(joints[0]) / math.pi,
+                          math.radians(joints[1]) / math.pi, math.nan, math.nan, math.nan, math.nan, 0.0)
+            if r != mav.MAV_RESULT_ACCEPTED:
+                raise UserError(f"joint targets refused: {result_name(r)}")
+            q_target = np.array(joints, dtype=float)
+        if grip is not None:
+            r = v.command(mav.MAV_CMD_DO_GRIPPER, 1.0, 1.0 if grip == "grab" else 0.0)
+            if r != mav.MAV_RESULT_ACCEPTED:
+                raise UserError(f"{grip} refused: {result_name(r)}")
+    v.on_message = None
+    return segs
 
 
 def _run(args: argparse.Namespace) -> int:
-    t0 = time.perf_counter()
-    print("quadarm demo (interim: plant only, no controller yet): hover, then cut the rotors")
-    r = run_hover_drop()
-    print(f"  hover {r['hover_s']:.0f} s at the hover rotor speed: position drift {r['hover_drift_m'] * 1e3:.4f} mm")
-    print(f"  rotors cut for {r['drop_s']:.0f} s: fell {r['drop_m']:.3f} m (free fall would be "
-          f"{0.5 * 9.81 * r['drop_s'] ** 2:.3f} m; the rotors spin down with a 40.9 ms time constant)")
-    print(f"  {r['steps']} RK4 steps of 2.5 ms in {time.perf_counter() - t0:.2f} s wall")
+    ports = Ports.of(args)
+    logs = Path(tempfile.mkdtemp(prefix="quadarm-demo-"))
+    pair = Pair(ports, args.instance, plant_args=["--speed", args.speed, "--status-s", "0"],
+                fcu_args=["--status-s", "0"], log_dir=logs)
+    print(f"quadarm demo: starting plant + fcu (speed {args.speed}; logs in {logs})")
+    t0 = time.monotonic()
+    pair.start()
+    try:
+        with Vehicle("127.0.0.1", ports.api, hil.system_id(args.instance)) as v:
+            print(f"  vehicle {v.sysid} up on udp 127.0.0.1:{ports.api}; flying the ~30 s profile "
+                  "(QGroundControl on UDP 14550 sees it live)")
+            segs = fly_profile(v)
+            a = v.last.get("GLOBAL_POSITION_INT")
+    finally:
+        codes = pair.stop()
+    print("\n  segment                              attitude RMS   joint RMS   (deg, against the target in force)")
+    for s in segs:
+        print(f"  {s['from_s']:4.0f}-{s['to_s']:<4.0f} {s['what']:<30s} {s['att_rms_deg']:9.2f}   "
+              f"{s['joint_rms_deg']:9.2f}")
+    att = [s["att_rms_deg"] for s in segs if math.isfinite(s["att_rms_deg"])]
+    alt = f", altitude {a.relative_alt / 1000:.2f} m" if a is not None else ""
+    print(f"  overall attitude RMS {math.sqrt(np.mean(np.square(att))):.2f} deg (steps included){alt}; "
+          f"{time.monotonic() - t0:.1f} s wall; processes exited {codes}")
     return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add `gcs demo`."""
-    p = sub.add_parser("demo", help="fly the demo (interim: a plant-only hover and drop)",
-                       description="Interim demo until the MAVLink processes land: hover, then cut the rotors.")
+    p = sub.add_parser("demo", help="start plant + fcu and fly a scripted ~30 s demo over MAVLink",
+                       description="Starts the plant and the fcu, then flies attitude steps, arm motion and a "
+                                   "payload grab and release by sending MAVLink commands, and prints an RMS summary.")
+    add_pair_flags(p)
+    p.add_argument("--speed", default="1", help="plant speed: 1 (real time, default), N or max")
     p.set_defaults(func=_run)

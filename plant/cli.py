@@ -19,7 +19,8 @@ from plant.payload import UNCERTAINTIES, Payload, PayloadSchedule
 from plant.state import initial_state
 
 HIL_PORT = 4560
-SPIN_S = 0.0005                 # wall: poll for the answer this long before sleeping (see Link.recv)
+WARM_STEPS = 400                # steps/s "steady" is counted after these (the fcu compiles on its first steps)
+SPIN_S = 0.0                     # wall: busy-poll window before sleeping (0: measured slower on a shared 2-core VM)
 
 
 @dataclass
@@ -123,7 +124,7 @@ class PlantProcess:
             from plant.trajectory import TrajectoryWriter
             self.writer = TrajectoryWriter(args.trajectory, model.n_links)
         self.stop = Stop()
-        self.t_run0 = time.monotonic()
+        self.t_warm: float | None = None
 
     def log(self, text: str) -> None:
         print(f"plant: {text}", flush=True)
@@ -234,6 +235,8 @@ class PlantProcess:
                 self.writer.append(t_us, core.x, controls)
             was_contact = core.contact
             core.advance(controls)
+            if core.counters.steps == WARM_STEPS:
+                self.t_warm = time.monotonic()
             if core.contact != was_contact:
                 self.log(("touchdown" if core.contact else "lift-off") + f" at t={core.t_us * 1e-6:.3f} s")
             now = time.monotonic()
@@ -243,12 +246,15 @@ class PlantProcess:
         return self.finish(time.monotonic() - t0)
 
     def finish(self, wall: float) -> int:
+        steady = 0.0
+        if self.t_warm is not None and self.core.counters.steps > WARM_STEPS:
+            steady = (self.core.counters.steps - WARM_STEPS) / max(1e-9, time.monotonic() - self.t_warm)
         """Close the trajectory file, print and (optionally) write the summary."""
         if self.writer is not None:
             self.writer.close()
         c = self.core.counters
         summary = {"process": "plant", "system": self.sysid, "sim_time_s": self.core.t_us * 1e-6,
-                   "wall_s": wall, "steps_per_s": c.steps / wall if wall > 0 else 0.0,
+                   "wall_s": wall, "steps_per_s": c.steps / wall if wall > 0 else 0.0, "steps_per_s_steady": steady,
                    **asdict(c), **asdict(self.stats), "bad_frames": self.link.counters.bad_frames,
                    "trajectory": self.args.trajectory}
         self.log("summary: " + self.status(wall) + f"  wall={wall:.2f} s  steps/s={summary['steps_per_s']:.0f}")

@@ -1,0 +1,145 @@
+"""Lockstep throughput: (a) a no-physics echo pair over the same transport code and messages, (b) plant + fcu.
+
+Run: `python bench/lockstep.py [--seconds S]`. Prints steps/s of both and ends with `ratio: b/a`.
+Targets (issue 4): (b) >= 4,000 steps/s (10x real time) on a 2-core machine, ratio >= 0.5.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from plant import hil
+from plant.cli import SPIN_S
+from plant.link import Link
+from plant.model import default_model
+from plant.state import initial_state
+
+
+def free_port() -> int:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    p = s.getsockname()[1]
+    s.close()
+    return p
+
+
+def echo_plant(port: int, steps: int) -> None:
+    """The plant's loop without physics: encode a measurement, send, wait for the answer, decode it."""
+    model = default_model()
+    x = initial_state(model)
+    link = Link(("127.0.0.1", port), 1, hil.COMP_PLANT)
+    while True:
+        frames, addr = link.recv(1.0)
+        if any(m.get_type() == "HEARTBEAT" for m in frames):
+            break
+    t0 = None
+    for k in range(steps + 200):
+        if k == 200:
+            t0 = time.perf_counter()
+        t_us = k * 2500
+        data = hil.encode_measurement(link.mav, hil.measure(x, t_us, model.n_links))
+        link.send(data, addr)
+        while True:
+            frames, a = link.recv(0.05, SPIN_S)
+            if a is None:
+                link.send(data, addr)
+                continue
+            ans = [m for m in frames if m.get_type() == "HIL_ACTUATOR_CONTROLS" and m.time_usec == t_us]
+            if ans:
+                hil.decode_controls(hil.decode_controls_msg(ans[0])[1], model.n_links)
+                break
+    print(json.dumps({"steps_per_s": steps / (time.perf_counter() - t0)}), flush=True)
+
+
+def echo_fcu(port: int) -> None:
+    """The fcu's loop without control: decode the three frames, answer zeros with the same time_usec."""
+    link = Link(("127.0.0.1", 0), 1, hil.COMP_FCU)
+    link.send(hil.pack(link.mav, link.mav.heartbeat_encode(2, 0, 0, 0, 0)), ("127.0.0.1", port))
+    zeros = hil.encode_controls(np.zeros(4), np.zeros(2), False)
+    last = 0.0
+    while True:
+        frames, addr = link.recv(2.0, SPIN_S if time.perf_counter() - last < 0.001 else 0.0)
+        if addr is None:
+            return
+        last = time.perf_counter()
+        by = {m.get_type(): m for m in frames}
+        if all(t in by for t in hil.FRAME_TYPES):
+            m = hil.decode_measurement(by["HIL_SENSOR"], by["HIL_STATE_QUATERNION"], by["DEBUG_FLOAT_ARRAY"], 2)
+            m.core()
+            link.send(hil.encode_controls_msg(link.mav, m.time_us, zeros, True), addr)
+
+
+def run_echo(seconds: float) -> float:
+    port = free_port()
+    steps = int(seconds * 8000)
+    py = sys.executable
+    p = subprocess.Popen([py, __file__, "--role", "echo-plant", "--port", str(port), "--steps", str(steps)],
+                         stdout=subprocess.PIPE, text=True)
+    time.sleep(0.5)
+    f = subprocess.Popen([py, __file__, "--role", "echo-fcu", "--port", str(port)])
+    try:
+        out = p.communicate(timeout=120)[0]
+    finally:
+        for pr in (p, f):
+            if pr.poll() is None:
+                os.kill(pr.pid, signal.SIGTERM)
+            pr.wait(10)
+    return json.loads(out.strip().splitlines()[-1])["steps_per_s"]
+
+
+def run_real(seconds: float) -> float:
+    sim_s = seconds * 10.0 + 1.0
+    hil_p, gcs_p, api_p, rem_a, rem_g = (free_port() for _ in range(5))
+    d = tempfile.mkdtemp(prefix="quadarm-bench-")
+    summary = os.path.join(d, "plant.json")
+    py = sys.executable
+    p = subprocess.Popen([py, "-m", "plant.cli", "--port", str(hil_p), "--speed", "max", "--duration",
+                          f"{sim_s:g}", "--summary", summary, "--status-s", "0"], stdout=subprocess.DEVNULL)
+    time.sleep(0.3)
+    f = subprocess.Popen([py, "-m", "fcu.cli", "--plant", f"127.0.0.1:{hil_p}", "--gcs-port", str(gcs_p),
+                          "--api-port", str(api_p), "--api-remote", str(rem_a), "--gcs-remote", str(rem_g),
+                          "--status-s", "0"], stdout=subprocess.DEVNULL)
+    try:
+        p.wait(timeout=300)
+    finally:
+        for pr in (f, p):
+            if pr.poll() is None:
+                os.kill(pr.pid, signal.SIGTERM)
+            pr.wait(10)
+    with open(summary) as fh:
+        return json.load(fh)["steps_per_s_steady"]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=2.0, help="approximate wall seconds per measurement")
+    ap.add_argument("--role", choices=("echo-plant", "echo-fcu"), help=argparse.SUPPRESS)
+    ap.add_argument("--port", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--steps", type=int, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.role == "echo-plant":
+        echo_plant(args.port, args.steps)
+        return 0
+    if args.role == "echo-fcu":
+        echo_fcu(args.port)
+        return 0
+    a = run_echo(args.seconds)
+    print(f"(a) echo pair, no physics:          {a:8.0f} steps/s")
+    b = run_real(args.seconds)
+    print(f"(b) plant + fcu at --speed max:     {b:8.0f} steps/s ({b * 0.0025:.1f}x real time; target 4000)")
+    print(f"ratio: {b / a:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,116 @@
+"""`gcs case N`: fly one thesis case over the wire (plant + fcu processes in lockstep) and score the plant's file."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from fcu import scenarios as fscen
+from gcs.cli import UserError
+from gcs.sitl import Pair, Ports, add_pair_flags
+from plant.frames import euler_from_quat
+from plant.state import Layout
+from plant.trajectory import read_trajectory
+
+RUN_S = 20.0
+
+
+def score(traj_path: str | Path, case: str) -> dict[str, object]:
+    """The case's scores from a plant trajectory file, against the scenario's raw command (spec/control.md)."""
+    tr = read_trajectory(traj_path)
+    fs = fscen.get(case)
+    lay = Layout(tr.n_links)
+    euler = np.array([euler_from_quat(x[lay.quat]) for x in tr.x])
+    cmd = np.array([fs.raw_command(int(t)) for t in tr.t_us])
+    e = euler - cmd
+    e[:, 2] = (np.pi - ((np.pi - e[:, 2]) % (2.0 * np.pi)))
+    e = np.degrees(e)
+    nrm = np.linalg.norm(e, axis=1)
+    q_cmd = np.array([fscen.joint_command(int(t) * 1e-6)[0] for t in tr.t_us])
+    qe = np.degrees(tr.x[:, lay.q] - q_cmd)
+    return {"rms_deg": float(np.sqrt(np.mean(nrm ** 2))),
+            "rms_axis_deg": [float(v) for v in np.sqrt(np.mean(e ** 2, axis=0))],
+            "joint_rms_deg": [float(v) for v in np.sqrt(np.mean(qe ** 2, axis=0))],
+            "max_err_norm_deg": float(np.max(nrm)), "finite": bool(np.all(np.isfinite(tr.x))),
+            "steps": int(tr.t_us.size)}
+
+
+def fly(case: str, controller: str, ports: Ports, instance: int, speed: str, out: Path,
+        duration_s: float = RUN_S) -> dict[str, object]:
+    """One run over the wire; returns its JSON row (scores, both processes' counts, the trajectory file)."""
+    stem = f"case{case}_{controller}"
+    traj, ps, fs_ = out / f"{stem}.npy", out / f"{stem}_plant.json", out / f"{stem}_fcu.json"
+    pair = Pair(ports, instance, log_dir=out,
+                plant_args=["--scenario", case, "--duration", f"{duration_s:g}", "--speed", speed,
+                            "--trajectory", str(traj), "--summary", str(ps), "--status-s", "0"],
+                fcu_args=["--scenario", case, "--controller", controller, "--summary", str(fs_), "--status-s", "0"])
+    for name in ("plant", "fcu"):
+        (out / f"{name}.log").unlink(missing_ok=True)
+    t0 = time.perf_counter()
+    pair.start()
+    try:
+        code = pair.wait_plant(timeout=max(120.0, 30 * duration_s))
+    except Exception:
+        pair.stop()
+        raise UserError(f"case {case} {controller}: the plant did not finish") from None
+    codes = pair.stop()
+    wall = time.perf_counter() - t0
+    for name in ("plant", "fcu"):
+        log = out / f"{name}.log"
+        if log.exists():
+            log.rename(out / f"{stem}_{name}.log")
+    if code != 0 or not traj.exists():
+        raise UserError(f"case {case} {controller}: plant exited with code {code}; see {out}/{stem}_plant.log")
+    p, f = json.loads(ps.read_text()), json.loads(fs_.read_text())
+    sc = fscen.get(case)
+    return {"case": int(case) if case.isdigit() else case, "controller": controller, **score(traj, case),
+            "gamma": sc.gamma if controller == "adaptive" else None,
+            "thesis_rms_deg": sc.thesis_rms_deg.get(controller), "trace": str(traj), "wall_s": wall,
+            "transport": {"kind": "udp mavlink2 lockstep", "speed": speed, "plant_port": ports.hil,
+                          "plant_pid": pair.procs["plant"].pid, "fcu_pid": pair.procs["fcu"].pid,
+                          "exit_codes": codes},
+            "plant": {k: p[k] for k in ("steps", "resends", "stale", "rejected", "stalls", "sat_rotor",
+                                        "sat_joint", "vel_saturated", "steps_per_s")},
+            "fcu": {k: f[k] for k in ("steps", "repeats", "stale", "rejected", "resets", "stalls")}}
+
+
+def _run(args: argparse.Namespace) -> int:
+    case = str(args.case)
+    try:
+        sc = fscen.get(case)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix=f"quadarm-case{case}-"))
+    out.mkdir(parents=True, exist_ok=True)
+    ports = Ports.of(args)
+    runs = []
+    for c in sc.controllers:
+        r = fly(case, c, ports, args.instance, args.speed, out, args.duration)
+        th = r["thesis_rms_deg"]
+        print(f"case {case} {c:<8s}: RMS {r['rms_deg']:.4f} deg (thesis {th if th is not None else '-'}), "
+              f"{r['plant']['steps']} steps over UDP, resends {r['plant']['resends']}, "
+              f"{r['plant']['steps_per_s']:.0f} steps/s; trajectory {r['trace']}")
+        runs.append(r)
+    doc = {"runs": runs, "duration_s": args.duration, "frame": "thesis (world z up, body z up); angles in degrees",
+           "transport": "processes over UDP MAVLink 2 (lockstep)"}
+    if args.json:
+        Path(args.json).write_text(json.dumps(doc, indent=1))
+        print(f"JSON: {args.json}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add `gcs case`."""
+    p = sub.add_parser("case", help="fly thesis case N (1-7, payload) over the wire: plant + fcu processes")
+    p.add_argument("case", help="1..7 or payload")
+    p.add_argument("--speed", default="max", help="plant speed: max (default), 1 or N")
+    p.add_argument("--json", default=None, help="write the results as JSON (gcs reproduce's shape + transport)")
+    p.add_argument("--out", default=None, help="directory for trajectories, summaries and logs (default: temp)")
+    p.add_argument("--duration", type=float, default=RUN_S, help="simulated seconds per run (default 20)")
+    add_pair_flags(p)
+    p.set_defaults(func=_run)

@@ -1,0 +1,146 @@
+"""`gcs sitl`: start plant + fcu as processes and keep them up for other tools; the process pair other commands use."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from gcs.cli import UserError
+
+HIL_PORT, GCS_PORT, API_PORT, API_REMOTE = 4560, 18570, 14580, 14540
+
+
+@dataclass
+class Ports:
+    """Every port of one vehicle instance (PX4's -i: +N on all but 14550)."""
+
+    hil: int
+    gcs: int
+    api: int
+    api_remote: int
+    gcs_remote: int = 14550
+
+    @staticmethod
+    def of(args: argparse.Namespace) -> Ports:
+        n = args.instance
+        return Ports(args.hil_port or HIL_PORT + n, args.gcs_port or GCS_PORT + n, args.api_port or API_PORT + n,
+                     args.api_remote or API_REMOTE + n, args.gcs_remote)
+
+
+@dataclass
+class Pair:
+    """A running plant + fcu pair (children of this process), stopped by PID with SIGTERM (then SIGKILL)."""
+
+    ports: Ports
+    instance: int = 0
+    plant_args: list[str] = field(default_factory=list)
+    fcu_args: list[str] = field(default_factory=list)
+    log_dir: Path | None = None
+    procs: dict[str, subprocess.Popen] = field(default_factory=dict)
+
+    def start(self, wait_s: float = 30.0) -> None:
+        """Start the plant, then the fcu; wait until the fcu's API port answers (UserError if not)."""
+        py = sys.executable
+        p, n = self.ports, str(self.instance)
+        plant = [py, "-m", "plant.cli", "--instance", n, "--port", str(p.hil), *self.plant_args]
+        fcu = [py, "-m", "fcu.cli", "--instance", n, "--plant", f"127.0.0.1:{p.hil}", "--gcs-port", str(p.gcs),
+               "--gcs-remote", str(p.gcs_remote), "--api-port", str(p.api), "--api-remote", str(p.api_remote),
+               *self.fcu_args]
+        for name, cmd in (("plant", plant), ("fcu", fcu)):
+            out = None
+            if self.log_dir is not None:
+                out = open(self.log_dir / f"{name}.log", "w")
+            self.procs[name] = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT if out else None,
+                                                start_new_session=False)
+            time.sleep(0.2)
+            if self.procs[name].poll() is not None:
+                self.stop()
+                raise UserError(f"{name} exited at start-up (code {self.procs[name].returncode})"
+                                + (f": see {self.log_dir / (name + '.log')}" if self.log_dir else ""))
+        from gcs.client import Vehicle
+        end = time.monotonic() + wait_s
+        while True:
+            try:
+                Vehicle("127.0.0.1", p.api, 1 + self.instance, timeout=1.0).close()
+                return
+            except UserError:
+                for name, pr in self.procs.items():
+                    if pr.poll() is not None:
+                        self.stop()
+                        raise UserError(f"{name} exited (code {pr.returncode})") from None
+                if time.monotonic() > end:
+                    self.stop()
+                    raise
+
+    def wait_plant(self, timeout: float | None = None) -> int:
+        return self.procs["plant"].wait(timeout)
+
+    def stop(self, timeout: float = 10.0) -> dict[str, int | None]:
+        """SIGTERM each child by PID, wait, SIGKILL if needed; returns the exit codes."""
+        codes: dict[str, int | None] = {}
+        for name in ("fcu", "plant"):
+            pr = self.procs.get(name)
+            if pr is None:
+                continue
+            if pr.poll() is None:
+                try:
+                    os.kill(pr.pid, signal.SIGTERM)
+                except ProcessLookupError:
+                    pass
+            try:
+                codes[name] = pr.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.kill(pr.pid, signal.SIGKILL)
+                codes[name] = pr.wait()
+        return codes
+
+
+def add_pair_flags(p: argparse.ArgumentParser) -> None:
+    """The flags `sitl`, `demo` and `case` pass on to the processes."""
+    p.add_argument("--instance", type=int, default=0, help="PX4-style instance N (ports + N, system id 1 + N)")
+    p.add_argument("--hil-port", type=int, default=None, help="plant's HIL port (default 4560 + N)")
+    p.add_argument("--gcs-port", type=int, default=None, help="fcu's ground-tool port (default 18570 + N)")
+    p.add_argument("--gcs-remote", type=int, default=14550, help="ground tools' port (default 14550)")
+    p.add_argument("--api-port", type=int, default=None, help="fcu's API port (default 14580 + N)")
+    p.add_argument("--api-remote", type=int, default=None, help="API clients' port (default 14540 + N)")
+
+
+def _run(args: argparse.Namespace) -> int:
+    ports = Ports.of(args)
+    extra = ["--speed", args.speed] + (["--on-ground"] if args.on_ground else [])
+    pair = Pair(ports, args.instance, plant_args=extra, fcu_args=["--on-ground"] if args.on_ground else [])
+    stop = {"now": False}
+
+    def _stop(signum: int, frame: object) -> None:
+        stop["now"] = True
+
+    signal.signal(signal.SIGTERM, _stop)
+    signal.signal(signal.SIGINT, _stop)
+    pair.start()
+    print(f"gcs sitl: vehicle {1 + args.instance} up — QGroundControl: UDP {ports.gcs_remote} (automatic); "
+          f"MAVProxy: mavproxy.py --master=udpout:127.0.0.1:{ports.gcs}; MAVSDK / gcs: udpin 127.0.0.1:"
+          f"{ports.api_remote} or udpout 127.0.0.1:{ports.api}. Ctrl-C stops both.", flush=True)
+    while not stop["now"]:
+        time.sleep(0.1)
+        for name, pr in pair.procs.items():
+            if pr.poll() is not None:
+                print(f"gcs sitl: {name} exited (code {pr.returncode}); stopping", file=sys.stderr)
+                stop["now"] = True
+    codes = pair.stop()
+    print(f"gcs sitl: stopped (exit codes {codes})")
+    return 0 if all(c == 0 for c in codes.values()) else 1
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add `gcs sitl`."""
+    p = sub.add_parser("sitl", help="start plant + fcu and keep them up for other tools (Ctrl-C stops both)")
+    add_pair_flags(p)
+    p.add_argument("--speed", default="1", help="1 (real time, default), N or max")
+    p.add_argument("--on-ground", action="store_true", help="start disarmed on the ground")
+    p.set_defaults(func=_run)
