@@ -15,32 +15,33 @@ def _echo_server() -> socket.socket:
     return s
 
 
+def _service(server: socket.socket, client: socket.socket, got: list[int]) -> bool:
+    """Echo whatever reached the server; collect whatever reached the client. True if anything moved."""
+    moved = False
+    for sock in (server, client):
+        try:
+            while True:
+                data, addr = sock.recvfrom(100)
+                moved = True
+                if sock is server:
+                    server.sendto(data, addr)
+                else:
+                    got.append(int.from_bytes(data, "big"))
+        except BlockingIOError:
+            pass
+    return moved
+
+
 def _pump(server: socket.socket, client: socket.socket, relay_port: int, n: int) -> list[int]:
     got: list[int] = []
     for i in range(n):
         client.sendto(i.to_bytes(4, "big"), ("127.0.0.1", relay_port))
         time.sleep(0.0005)
-        for sock in (server, client):
-            try:
-                while True:
-                    data, addr = sock.recvfrom(100)
-                    if sock is server:
-                        server.sendto(data, addr)
-                    else:
-                        got.append(int.from_bytes(data, "big"))
-            except BlockingIOError:
-                pass
+        _service(server, client, got)
     deadline = time.monotonic() + 0.5
     while time.monotonic() < deadline:
-        for sock in (server, client):
-            try:
-                data, addr = sock.recvfrom(100)
-                if sock is server:
-                    server.sendto(data, addr)
-                else:
-                    got.append(int.from_bytes(data, "big"))
-            except BlockingIOError:
-                time.sleep(0.001)
+        if not _service(server, client, got):
+            time.sleep(0.001)
     return got
 
 
