@@ -1,0 +1,69 @@
+"""The HIL contract's MAVLink encoding: lossless both ways, one datagram of three frames, pinned frames."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from plant import hil
+from plant.frames import quat_from_euler
+from plant.state import Layout, initial_state
+
+N_SWEEP = 200
+
+
+def _random_state(model, rng):
+    lay = Layout(model.n_links)
+    x = initial_state(model)
+    x[lay.p_W] = rng.uniform(-50, 50, 3) + [0, 0, 60]
+    x[lay.v_W] = rng.uniform(-20, 20, 3)
+    q = rng.standard_normal(4)
+    x[lay.quat] = q / np.linalg.norm(q)
+    x[lay.w_B] = rng.uniform(-3, 3, 3)
+    x[lay.q] = rng.uniform(-2, 2, model.n_links)
+    x[lay.q_dot] = rng.uniform(-3, 3, model.n_links)
+    x[lay.tau] = rng.uniform(-5, 5, model.n_links)
+    return x
+
+
+def test_measurement_crosses_the_wire_bit_for_bit(model, rng):
+    # GIVEN random plant states WHEN measured, encoded into one datagram and decoded on the other side
+    tx, rx = hil.mav_link(1, hil.COMP_PLANT), hil.mav_link(1, hil.COMP_FCU)
+    for k in range(N_SWEEP):
+        x = _random_state(model, rng)
+        m = hil.measure(x, k * 2500, model.n_links, rng.uniform(-20, 20, 3))
+        frames = rx.parse_buffer(hil.encode_measurement(tx, m))
+        # THEN it is three frames of one step, and the decoded measurement is the same numbers, bit for bit
+        assert [f.get_type() for f in frames] == list(hil.FRAME_TYPES)
+        back = hil.decode_measurement(*frames, model.n_links)
+        assert hil.same_measurement(m, back)
+        c1, c2 = m.core(), back.core()
+        assert all(np.array_equal(getattr(c1, f), getattr(c2, f)) for f in ("quat", "w_B", "q", "p_W", "v_W"))
+
+
+def test_controls_cross_the_wire_bit_for_bit(rng):
+    tx, rx = hil.mav_link(1, hil.COMP_FCU), hil.mav_link(1, hil.COMP_PLANT)
+    for k in range(N_SWEEP):
+        c = hil.encode_controls(rng.uniform(0, 1700, 4), rng.uniform(-6, 6, 2), bool(k % 2))
+        (msg,) = rx.parse_buffer(hil.encode_controls_msg(tx, k * 2500, c, True))
+        t, back, armed = hil.decode_controls_msg(msg)
+        assert t == k * 2500 and armed and msg.flags & hil.LOCKSTEP_FLAG
+        assert back.tobytes() == c.tobytes()
+
+
+def test_wire_quaternion_pins():
+    # roll +10 deg (thesis phi = +10, the same sign on the wire) -> [cos 5, sin 5, 0, 0]
+    q = hil.quat_to_mav(quat_from_euler(math.radians(10), 0, 0))
+    assert np.allclose(q, [math.cos(math.radians(5)), math.sin(math.radians(5)), 0, 0], atol=1e-12)
+    # yaw +90 deg on the wire (nose east) is thesis psi = -90 deg -> [cos 45, 0, 0, sin 45]
+    q = hil.quat_to_mav(quat_from_euler(0, 0, math.radians(-90)))
+    assert np.allclose(q, [math.cos(math.pi / 4), 0, 0, math.sin(math.pi / 4)], atol=1e-12)
+
+
+def test_velocity_saturates_and_is_counted(model):
+    lay = Layout(model.n_links)
+    x = initial_state(model)
+    x[lay.v_W] = [400.0, 0.0, -500.0]
+    m = hil.measure(x, 0, model.n_links)
+    assert m.vel_saturated == 2 and m.vel[0] == hil.INT16_MAX and m.vel[2] == hil.INT16_MAX

@@ -1,0 +1,155 @@
+"""plant + fcu as processes over loopback UDP: heartbeat, params, commands, frames pinned absolutely, clean exit."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import common as mav
+
+from gcs.client import Vehicle, quat_ned
+from plant import hil
+from wireproc import free_ports, start_pair
+
+GCS = [str(Path(sys.executable).parent / "gcs")]      # the console script, as a user runs it
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory):
+    p = start_pair(tmp_path_factory.mktemp("pair"), plant_args=["--speed", "2", "--status-s", "0"],
+                   fcu_args=["--status-s", "0"])
+    yield p
+    codes = p.stop()
+    assert codes == {"fcu": 0, "plant": 0}
+
+
+def _vehicle(pair) -> Vehicle:
+    return Vehicle("127.0.0.1", pair.ports.api, 1)
+
+
+def _sim_t(v: Vehicle) -> float:
+    m = v.wait_for(lambda m: m.get_type() == "ATTITUDE", 2.0)
+    return m.time_boot_ms * 1e-3
+
+
+def _fly_for(v: Vehicle, seconds: float) -> None:
+    t0 = _sim_t(v)
+    while _sim_t(v) < t0 + seconds:
+        pass
+
+
+def test_heartbeat_within_1_5_s_from_component_1(pair):
+    with _vehicle(pair) as v:
+        hb = v.wait_for(lambda m: m.get_type() == "HEARTBEAT", 1.5)
+        assert hb is not None and hb.get_srcComponent() == 1 and hb.type == mav.MAV_TYPE_QUADROTOR
+        assert hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED and hb.custom_mode == 7 << 16
+
+
+def test_param_set_round_trip_over_udp(pair):
+    with _vehicle(pair) as v:
+        assert v.param_set("COM_OF_LOSS_T", 1.5) == (np.float32(1.5), None)
+        assert v.param_get("COM_OF_LOSS_T") == np.float32(1.5)
+        got, refusal = v.param_set("COM_OF_LOSS_T", 1e6)
+        assert got == np.float32(1.5) and refusal
+        v.param_set("COM_OF_LOSS_T", 1.0)
+
+
+def test_gcs_send_attitude_completes_and_reports(pair):
+    t0 = time.monotonic()
+    r = subprocess.run(GCS + ["send-attitude", "0", "0", "0", "--port", str(pair.ports.api)], capture_output=True,
+                       text=True, timeout=30)
+    assert r.returncode == 0, r.stderr
+    assert "in force" in r.stdout
+    assert time.monotonic() - t0 < 15.0          # generous here; the 1.5 s figure is for a warm interpreter
+
+
+def test_gcs_commands_fail_clearly_without_a_vehicle():
+    (port,) = free_ports(1)
+    r = subprocess.run(GCS + ["arm", "--port", str(port), "--timeout", "0.5"], capture_output=True, text=True,
+                       timeout=30)
+    assert r.returncode == 2 and f"no answer from a vehicle at udp 127.0.0.1:{port}" in r.stderr
+    assert "gcs sitl" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_frames_absolutely_roll_east_pitch_south_joint_left(pair):
+    with _vehicle(pair) as v:
+        for roll, pitch, check in ((10.0, 0.0, lambda g: g.vy > 20), (0.0, 10.0, lambda g: g.vx < -20)):
+            v.send(mav.MAVLink_set_attitude_target_message(0, 1, 1, 7 | 64, quat_ned(0, 0, 0), 0, 0, 0, 0))
+            _fly_for(v, 3.0)
+            g0 = v.wait_for(lambda m: m.get_type() == "GLOBAL_POSITION_INT", 2.0)
+            v.send(mav.MAVLink_set_attitude_target_message(0, 1, 1, 7 | 64, quat_ned(roll, pitch, 0), 0, 0, 0, 0))
+            _fly_for(v, 2.0)
+            a = v.wait_for(lambda m: m.get_type() == "ATTITUDE", 2.0)
+            g1 = v.wait_for(lambda m: m.get_type() == "GLOBAL_POSITION_INT", 2.0)
+            assert abs(math.degrees(a.roll) - roll) < 2.0 and abs(math.degrees(a.pitch) - pitch) < 2.0
+            # GIVEN hover WHEN roll +10 THEN NED +y (east) speed builds up; pitch +10: NED -x (south)
+            assert check(g1) and not check(g0), (roll, pitch, g0, g1)
+        v.send(mav.MAVLink_set_attitude_target_message(0, 1, 1, 7 | 64, quat_ned(0, 0, 0), 0, 0, 0, 0))
+    r = subprocess.run(GCS + ["send-joints", "30", "0", "--port", str(pair.ports.api)], capture_output=True,
+                       text=True, timeout=30)
+    assert r.returncode == 0 and "ACCEPTED" in r.stdout, r.stderr
+    with _vehicle(pair) as v:
+        _fly_for(v, 4.0)
+        q1 = v.wait_for(lambda m: m.get_type() == "NAMED_VALUE_FLOAT" and m.name == "Q1", 2.0)
+        assert math.degrees(q1.value) > 15.0         # +q1: toward the body's left (thesis: link axis [0, sin, -cos])
+    r = subprocess.run(GCS + ["send-joints", "150", "0", "--port", str(pair.ports.api)], capture_output=True,
+                       text=True, timeout=30)
+    assert r.returncode == 2 and "DENIED" in r.stderr
+    subprocess.run(GCS + ["send-joints", "0", "0", "--port", str(pair.ports.api)], capture_output=True, timeout=30)
+
+
+def test_lockstep_one_sensor_set_one_answer_and_repeat_from_store(tmp_path):
+    # GIVEN an fcu and a hand-made plant socket WHEN one sensor datagram is sent twice
+    hil_p, gcs_p, api_p, ar, gr = free_ports(5)
+    from plant.link import Link
+    from plant.model import default_model
+    from plant.state import initial_state
+    plant = Link(("127.0.0.1", hil_p), 1, hil.COMP_PLANT)
+    fcu = subprocess.Popen([sys.executable, "-m", "fcu.cli", "--plant", f"127.0.0.1:{hil_p}", "--gcs-port",
+                            str(gcs_p), "--api-port", str(api_p), "--api-remote", str(ar), "--gcs-remote", str(gr),
+                            "--status-s", "0", "--summary", str(tmp_path / "fcu.json")], stdout=subprocess.DEVNULL)
+    try:
+        frames, addr = plant.recv(30.0)
+        assert [m.get_type() for m in frames] == ["HEARTBEAT"]
+        m = default_model()
+        data = hil.encode_measurement(plant.mav, hil.measure(initial_state(m), 0, m.n_links))
+        answers = []
+        for _ in range(2):
+            plant.send(data, addr)
+            frames, _ = plant.recv(30.0)
+            answers += [f for f in frames if f.get_type() == "HIL_ACTUATOR_CONTROLS"]
+        # THEN two answers with the same time_usec and the same controls; the controller ran once
+        assert [a.time_usec for a in answers] == [0, 0] and answers[0].controls == answers[1].controls
+        assert answers[0].flags & 1 and answers[0].mode & hil.MODE_ARMED
+    finally:
+        os.kill(fcu.pid, signal.SIGTERM)
+        assert fcu.wait(20) == 0
+        plant.close()
+    s = json.loads((tmp_path / "fcu.json").read_text())
+    assert s["steps"] == 1 and s["repeats"] == 1
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_gcs_sitl_stops_both_children_cleanly(tmp_path, sig):
+    hil_p, gcs_p, api_p, ar, gr = free_ports(5)
+    p = subprocess.Popen(GCS + ["sitl", "--hil-port", str(hil_p), "--gcs-port", str(gcs_p), "--api-port",
+                                str(api_p), "--api-remote", str(ar), "--gcs-remote", str(gr)],
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        Vehicle("127.0.0.1", api_p, 1, timeout=60.0).close()
+        os.kill(p.pid, sig)
+        out, _ = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            os.kill(p.pid, signal.SIGKILL)
+            p.wait()
+    assert p.returncode == 0, out
+    assert "plant: summary" in out and "fcu: summary" in out and "'fcu': 0, 'plant': 0" in out
