@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mav
+from wireproc import free_ports, start_pair
 
 from gcs.client import Vehicle, quat_ned
 from plant import hil
-from wireproc import free_ports, start_pair
 
 GCS = [str(Path(sys.executable).parent / "gcs")]      # the console script, as a user runs it
 
