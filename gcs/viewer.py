@@ -149,11 +149,15 @@ class ViewerSession:
         return p
 
     def recorder(self, part: str | None = None, n_links: int = 2) -> rrlog.Recorder | None:
-        """This process's recorder, with the blueprint. part=None: this process writes the whole file itself."""
+        """This process's recorder, with the blueprint. part=None: this process writes the whole file itself.
+
+        A part is written without the RRD footer (the file sink's memory stays flat however long the run);
+        `merge_parts` writes the run's file with one.
+        """
         if not self.enabled:
             return None
         path = self.rrd if part is None else self.part_path(part)
-        return rrlog.open_recorder(self.recording_id, path, self.connect, blueprint(n_links))
+        return rrlog.open_recorder(self.recording_id, path, self.connect, blueprint(n_links), footer=part is None)
 
     def child_args(self, part: str) -> list[str]:
         """Flags for a child process (plant, fcu) so it logs into this run: recording id, URL, its part file."""
@@ -164,7 +168,7 @@ class ViewerSession:
             out += ["--connect", self.connect]
         p = self.part_path(part)
         if p is not None:
-            out += ["--rrd", str(p)]
+            out += ["--rrd", str(p), "--rrd-no-footer"]
         return out
 
     def child_env(self) -> dict[str, str]:

@@ -16,10 +16,12 @@ clockwise from above +; body FRD, world NED), angles in degrees; the conversions
 is world NED (x north, y east, z down; rerun's view coordinates RIGHT_HAND_Z_DOWN), the vehicle's frame FRD.
 
 Cost and memory: a step is one row copied into a preallocated buffer (a few µs); frames, units and Euler angles
-are computed per batch at flush and sent with `send_columns` (one chunk per entity per flush). Buffers have a
-fixed capacity, so an hour-long run holds no more than one batch. A flush happens when a buffer is full, when
-`flush_s` of wall time passed since the last one (a live viewer sees the run move), on `close()`, at exit and on
-SIGTERM/SIGINT (`close_on_exit`), so a stopped process leaves a complete file up to its last step.
+are computed per batch and sent with `send_columns` (one chunk per entity per batch), then the stream is flushed,
+so neither our buffers nor the SDK's queue grow. A batch is sent when its buffer is full (FILE_BATCH rows to a
+file, LIVE_BATCH with a viewer), every LIVE_FLUSH_S of wall time with a viewer (so it moves), on `close()`, at
+exit and on SIGTERM/SIGINT (`close_on_exit`), so a stopped process leaves a complete file up to its last step.
+The file sink keeps about 2 kB per chunk in memory for the RRD footer (~25 MB per hour of sim time for truth +
+control); `footer=False` makes memory flat (`rerun rrd merge` adds the footer afterwards, as `gcs` does).
 """
 
 from __future__ import annotations
@@ -66,6 +68,10 @@ MOMENT_AXES = ("x", "y", "z")
 LOG = "/log"                         # text events (STATUSTEXT)
 TRUE, CMD, MAV, NN = "true", "cmd", "mav", "nn"
 TRAIL_S = 20.0                       # s of path shown behind the vehicle
+FILE_BATCH = 2000                    # rows per batch writing to a file only (5 s of sim time at 400 Hz)
+LIVE_BATCH = 400                     # rows per batch with a live viewer ...
+LIVE_FLUSH_S = 0.5                   # ... and at least this often (wall s), so the viewer moves
+FLUSH_TIMEOUT_S = 1.0                # the longest a batch waits for the sinks (wall s)
 
 
 def euler_path(axis: str, leaf: str) -> str:
@@ -111,14 +117,17 @@ def recording_id_from_env(default: str | None = None) -> str:
 
 
 def open_stream(recording_id: str, rrd: str | os.PathLike | None = None, connect: str | None = None,
-                blueprint: object | None = None) -> rr.RecordingStream | None:
+                blueprint: object | None = None, footer: bool = True) -> rr.RecordingStream | None:
     """A recording stream with a file sink (`rrd`) and/or a gRPC sink (`connect` URL); None when neither.
 
     `blueprint` (a rerun.blueprint.Blueprint, built by `gcs.viewer`) is sent as the default blueprint.
+    footer=False: no RRD footer (manifest). The file sink otherwise keeps ~220 bytes per chunk in memory for the
+    footer until the end; without it memory is flat for any length of run, the file still streams and opens in
+    the viewer, and `rerun rrd merge` (what `gcs` does with the parts of a run) writes a file with a footer.
     """
     sinks: list[object] = []
     if rrd is not None:
-        sinks.append(rr.FileSink(str(rrd)))
+        sinks.append(rr.FileSink(str(rrd), write_footer=footer))
     if connect is not None:
         sinks.append(rr.GrpcSink(connect))
     if not sinks:
@@ -228,7 +237,7 @@ _guard = _SignalGuard()
 class _Batched:
     """Flush policy shared by the loggers: on a full buffer, after flush_s of wall time, on close."""
 
-    def __init__(self, rec: rr.RecordingStream, flush_s: float, clock: Callable[[], float]) -> None:
+    def __init__(self, rec: rr.RecordingStream, flush_s: float | None, clock: Callable[[], float]) -> None:
         self.rec = rec
         self.flush_s = flush_s
         self._clock = clock
@@ -237,7 +246,7 @@ class _Batched:
         self.rows_sent = 0
 
     def _maybe_flush(self, full: bool) -> None:
-        if full or self._clock() - self._last_flush >= self.flush_s:
+        if full or (self.flush_s is not None and self._clock() - self._last_flush >= self.flush_s):
             self.flush()
 
     def flush(self) -> None:
@@ -246,6 +255,7 @@ class _Batched:
         _guard.busy += 1
         try:
             self._send()
+            self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)   # bounds the SDK's queue: memory stays flat at any speed
         finally:
             _guard.busy -= 1
             _guard.raise_pending()
@@ -328,7 +338,7 @@ class TruthLogger(_Batched):
     Call `log_step` once per step with the state x_k at t_k; nothing is computed until the batch is flushed.
     """
 
-    def __init__(self, rec: rr.RecordingStream, model: Model, capacity: int = 400, flush_s: float = 0.25,
+    def __init__(self, rec: rr.RecordingStream, model: Model, capacity: int = FILE_BATCH, flush_s: float | None = None,
                  scene_hz: float = 25.0, clock: Callable[[], float] = time.monotonic) -> None:
         super().__init__(rec, flush_s, clock)
         self.model = model
@@ -419,7 +429,8 @@ class ControlLogger(_Batched):
     convention and degrees happens per batch.
     """
 
-    def __init__(self, rec: rr.RecordingStream, n_links: int = 2, capacity: int = 400, flush_s: float = 0.25,
+    def __init__(self, rec: rr.RecordingStream, n_links: int = 2, capacity: int = FILE_BATCH,
+                 flush_s: float | None = None,
                  clock: Callable[[], float] = time.monotonic) -> None:
         super().__init__(rec, flush_s, clock)
         self.n = n_links
@@ -533,7 +544,8 @@ def telemetry_row(msg: object) -> tuple[str, int, np.ndarray] | None:
 class TelemetryLogger(_Batched):
     """`gcs watch --rerun`: the fcu's streams on `sim_time` (from time_boot_ms / time_usec), batched per kind."""
 
-    def __init__(self, rec: rr.RecordingStream, n_links: int = 2, capacity: int = 100, flush_s: float = 0.25,
+    def __init__(self, rec: rr.RecordingStream, n_links: int = 2, capacity: int = 200,
+                 flush_s: float | None = None,
                  clock: Callable[[], float] = time.monotonic) -> None:
         super().__init__(rec, flush_s, clock)
         self.series = telemetry_series(n_links)
@@ -584,25 +596,35 @@ def _severity(sev: int) -> str:
 # --- the run's recorder: stream + loggers, closed once on every way out ----------------------------------------------
 
 class Recorder:
-    """A recording stream and the loggers writing to it; `close()` flushes them all and ends the stream."""
+    """A recording stream and the loggers writing to it; `close()` flushes them all and ends the stream.
 
-    def __init__(self, rec: rr.RecordingStream) -> None:
+    live: a viewer is listening (a gRPC sink), so batches are smaller and also sent every LIVE_FLUSH_S of wall
+    time; otherwise (a file) batches are FILE_BATCH rows, which keeps the chunk count (and the footer's memory)
+    low. Keyword arguments of the logger factories override these.
+    """
+
+    def __init__(self, rec: rr.RecordingStream, live: bool = False) -> None:
         self.rec = rec
+        self.live = live
         self.loggers: list[_Batched] = []
         self.closed = False
+
+    def _policy(self, kw: dict, capacity: int) -> dict:
+        d = {"capacity": LIVE_BATCH if self.live else capacity, "flush_s": LIVE_FLUSH_S if self.live else None}
+        return {**d, **kw}
 
     def add(self, logger: _Batched) -> _Batched:
         self.loggers.append(logger)
         return logger
 
     def truth(self, model: Model, **kw: object) -> TruthLogger:
-        return self.add(TruthLogger(self.rec, model, **kw))  # type: ignore[return-value]
+        return self.add(TruthLogger(self.rec, model, **self._policy(kw, FILE_BATCH)))  # type: ignore[return-value]
 
     def control(self, n_links: int = 2, **kw: object) -> ControlLogger:
-        return self.add(ControlLogger(self.rec, n_links, **kw))  # type: ignore[return-value]
+        return self.add(ControlLogger(self.rec, n_links, **self._policy(kw, FILE_BATCH)))  # type: ignore[return-value]
 
     def telemetry(self, n_links: int = 2, **kw: object) -> TelemetryLogger:
-        return self.add(TelemetryLogger(self.rec, n_links, **kw))  # type: ignore[return-value]
+        return self.add(TelemetryLogger(self.rec, n_links, **self._policy(kw, 200)))  # type: ignore[return-value]
 
     def close(self) -> None:
         """Flush every logger, then disconnect the stream (on a file sink this writes the RRD footer). Idempotent."""
@@ -611,22 +633,22 @@ class Recorder:
         self.closed = True
         for lg in self.loggers:
             lg.close()
-        self.rec.flush()
+        self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
         self.rec.disconnect()
 
 
 def open_recorder(recording_id: str | None = None, rrd: str | os.PathLike | None = None,
                   connect: str | None = None, blueprint: object | None = None,
-                  on_exit: bool = True) -> Recorder | None:
+                  on_exit: bool = True, footer: bool = True) -> Recorder | None:
     """The one-line entry point for a process: a Recorder on the chosen sinks (None when no sink is chosen).
 
     recording_id: the run's id (default: $QUADARM_RECORDING_ID or a new one). With on_exit, `close_on_exit`
     makes sure the file is complete after a normal exit, Ctrl-C or SIGTERM.
     """
-    rec = open_stream(recording_id_from_env(recording_id), rrd, connect, blueprint)
+    rec = open_stream(recording_id_from_env(recording_id), rrd, connect, blueprint, footer)
     if rec is None:
         return None
-    r = Recorder(rec)
+    r = Recorder(rec, live=connect is not None)
     if on_exit:
         close_on_exit(r.close)
     return r

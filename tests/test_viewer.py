@@ -98,7 +98,7 @@ def test_parts_of_one_run_merge_into_one_file(tmp_path: Path, model) -> None:
 def test_child_args_pass_the_recording_id_and_a_part_file(tmp_path: Path) -> None:
     s = viewer.ViewerSession("run-2", rrd=tmp_path / "d.rrd", connect="rerun+http://127.0.0.1:9/proxy")
     assert s.child_args("plant") == ["--recording-id", "run-2", "--connect", "rerun+http://127.0.0.1:9/proxy",
-                                     "--rrd", str(tmp_path / "d.plant.rrd")]
+                                     "--rrd", str(tmp_path / "d.plant.rrd"), "--rrd-no-footer"]
     assert s.child_env()[rrlog.RECORDING_ID_ENV] == "run-2"
 
 
