@@ -12,7 +12,7 @@ from plant.rrlog import CMD, EULER_AXES, Recorder, Series, euler_path, send_seri
 
 def raw_command_series() -> tuple[Series, ...]:
     """The raw (unfiltered) Euler command that the score is taken against."""
-    return tuple(Series(euler_path(a, "raw"), (f"{a} raw cmd (scored)",), "deg", CMD, ((160, 160, 160),))
+    return tuple(Series(euler_path(a, "raw"), ("raw cmd (scored)",), "deg", CMD, ((160, 160, 160),))
                  for a in EULER_AXES)
 
 

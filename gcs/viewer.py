@@ -43,6 +43,7 @@ from plant.rrlog import (
     TORQUES_PLOT,
     TRAIL,
     TRAIL_S,
+    VEHICLE,
     WORLD,
 )
 
@@ -78,7 +79,10 @@ def blueprint(n_links: int = 2) -> rrb.Blueprint:
     trail_range = rrb.VisibleTimeRanges(rrb.VisibleTimeRange(
         rrlog.TIMELINE, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-TRAIL_S),
         end=rrb.TimeRangeBoundary.cursor_relative()))
-    view3d = rrb.Spatial3DView(origin=WORLD, name=VIEW_3D_NAME, overrides={TRAIL: trail_range})
+    eye = rrb.EyeControls3D(position=[-5.0, -5.0, -13.0], look_target=[0.0, 0.0, -10.0], eye_up=[0.0, 0.0, -1.0],
+                            tracking_entity=VEHICLE)        # behind-left and above the start (NED), following it
+    view3d = rrb.Spatial3DView(origin=WORLD, name=VIEW_3D_NAME, overrides={TRAIL: trail_range}, eye_controls=eye,
+                               line_grid=rrb.LineGrid3D(visible=False))      # our own ground grid is at z = 0
 
     def ts(origin: str, name: str) -> rrb.TimeSeriesView:
         return rrb.TimeSeriesView(origin=origin, name=name, plot_legend=rrb.PlotLegend(visible=True))

@@ -151,7 +151,10 @@ def set_sim_time(rec: rr.RecordingStream, t_us: int) -> None:
 
 @dataclass(frozen=True)
 class Series:
-    """One entity of scalars: its path, the names of its lines (their count is its width), the unit."""
+    """One entity of scalars: its path, the names of its lines (their count is its width), the unit.
+
+    The unit is in the panel's title (gcs.viewer), so the legend names stay short.
+    """
 
     path: str
     names: tuple[str, ...]
@@ -165,7 +168,7 @@ class Series:
 
     def style(self) -> rr.SeriesLines:
         cols = self.colors or (LEAF_RGB[self.leaf],) * self.width
-        return rr.SeriesLines(names=[f"{n} ({self.unit})" for n in self.names], colors=list(cols),
+        return rr.SeriesLines(names=list(self.names), colors=list(cols),
                               widths=[LEAF_WIDTH[self.leaf]] * self.width)
 
 
@@ -274,14 +277,14 @@ class _Batched:
 
 def truth_series(n_links: int = 2) -> tuple[Series, ...]:
     """The series the truth logger sends, in the column order of its display matrix."""
-    s = [Series(euler_path(a, TRUE), (f"{a} true",), "deg") for a in EULER_AXES]
-    s += [Series(rate_path(a, TRUE), (f"{a} true",), "deg/s, FRD") for a in RATE_AXES]
+    s = [Series(euler_path(a, TRUE), ("true",), "deg") for a in EULER_AXES]
+    s += [Series(rate_path(a, TRUE), ("true",), "deg/s, FRD") for a in RATE_AXES]
     s += [Series(joint_path(i, TRUE), (f"q{i + 1} true",), "deg") for i in range(n_links)]
-    s.append(Series(f"{ROTORS_PLOT}/{TRUE}", tuple(f"ω{k + 1}" for k in range(4)), "rad/s", TRUE, ROTOR_RGB))
+    s.append(Series(f"{ROTORS_PLOT}/{TRUE}", tuple(f"ω{k + 1} true" for k in range(4)), "rad/s", TRUE, ROTOR_RGB))
     s.append(Series(f"{TORQUES_PLOT}/{TRUE}", tuple(f"τ{i + 1} delivered" for i in range(n_links)), "N·m", TRUE,
                     AXIS_RGB[:n_links]))
-    s += [Series(delta_path(a, TRUE), (f"Δ{a} true",), "N·m, FRD") for a in MOMENT_AXES]
-    s.append(Series(f"{ALTITUDE_PLOT}/{TRUE}", ("altitude true",), "m"))
+    s += [Series(delta_path(a, TRUE), ("true Δ",), "N·m, FRD") for a in MOMENT_AXES]
+    s.append(Series(f"{ALTITUDE_PLOT}/{TRUE}", ("true",), "m"))
     return tuple(s)
 
 
@@ -312,8 +315,8 @@ def rotor_positions_B(model: Model) -> np.ndarray:
     return np.array([[d, 0.0, 0.0], [0.0, -d, 0.0], [-d, 0.0, 0.0], [0.0, d, 0.0]])
 
 
-def log_scene_static(rec: rr.RecordingStream, model: Model, ground_half_m: float = 50.0,
-                     ground_step_m: float = 5.0) -> None:
+def log_scene_static(rec: rr.RecordingStream, model: Model, ground_half_m: float = 40.0,
+                     ground_step_m: float = 2.0) -> None:
     """World convention, ground grid, axes, and the vehicle's static parts (body box, booms, rotors), in NED/FRD."""
     rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
     ticks = np.arange(-ground_half_m, ground_half_m + 1e-9, ground_step_m)
@@ -409,16 +412,16 @@ class TruthLogger(_Batched):
 
 def control_series(n_links: int = 2) -> tuple[Series, ...]:
     """The series the control logger sends, in the column order of its display matrix."""
-    s = [Series(euler_path(a, CMD), (f"{a} cmd",), "deg", CMD) for a in EULER_AXES]
-    s += [Series(rate_path(a, CMD), (f"{a} cmd Ωc",), "deg/s, FRD", CMD) for a in RATE_AXES]
+    s = [Series(euler_path(a, CMD), ("cmd (filtered)",), "deg", CMD) for a in EULER_AXES]
+    s += [Series(rate_path(a, CMD), ("cmd Ωc",), "deg/s, FRD", CMD) for a in RATE_AXES]
     s += [Series(joint_path(i, CMD), (f"q{i + 1} cmd",), "deg", CMD) for i in range(n_links)]
     s.append(Series(f"{ROTORS_PLOT}/{CMD}", tuple(f"ω{k + 1} cmd" for k in range(4)), "rad/s", CMD, ROTOR_RGB))
     s.append(Series(f"{TORQUES_PLOT}/{CMD}", tuple(f"τ{i + 1} cmd" for i in range(n_links)), "N·m", CMD,
                     AXIS_RGB[:n_links]))
-    s += [Series(delta_path(a, NN), (f"Δ{a} NN estimate",), "N·m, FRD", NN) for a in MOMENT_AXES]
-    s.append(Series(f"{SIGMA1_PLOT}/{CMD}", tuple(f"σ1 {a}" for a in EULER_AXES), "deg", CMD, AXIS_RGB))
-    s.append(Series(f"{SIGMA2_PLOT}/{CMD}", tuple(f"σ2 {a}" for a in RATE_AXES), "deg/s, FRD", CMD, AXIS_RGB))
-    s.append(Series(f"{LOAD_PLOT}/{CMD}", ("fcu compute load",), "% of 2.5 ms", CMD))
+    s += [Series(delta_path(a, NN), ("NN estimate",), "N·m, FRD", NN) for a in MOMENT_AXES]
+    s.append(Series(f"{SIGMA1_PLOT}/{CMD}", EULER_AXES, "deg", CMD, AXIS_RGB))
+    s.append(Series(f"{SIGMA2_PLOT}/{CMD}", RATE_AXES, "deg/s, FRD", CMD, AXIS_RGB))
+    s.append(Series(f"{LOAD_PLOT}/{CMD}", ("control step",), "% of 2.5 ms", CMD))
     return tuple(s)
 
 
@@ -495,9 +498,9 @@ NVF_NN = {"NN_DX": "x", "NN_DY": "y", "NN_DZ": "z"}
 def telemetry_series(n_links: int = 2) -> dict[str, tuple[Series, ...]]:
     """Per message kind, the series `TelemetryLogger` fills (all leaves `mav`)."""
     out: dict[str, tuple[Series, ...]] = {
-        "ATTITUDE": tuple([Series(euler_path(a, MAV), (f"{a} telemetry",), "deg", MAV) for a in EULER_AXES]
-                          + [Series(rate_path(a, MAV), (f"{a} telemetry",), "deg/s, FRD", MAV) for a in RATE_AXES]),
-        "ATTITUDE_TARGET": tuple(Series(euler_path(a, "mav_target"), (f"{a} target (telemetry)",), "deg", MAV)
+        "ATTITUDE": tuple([Series(euler_path(a, MAV), ("telemetry",), "deg", MAV) for a in EULER_AXES]
+                          + [Series(rate_path(a, MAV), ("telemetry",), "deg/s, FRD", MAV) for a in RATE_AXES]),
+        "ATTITUDE_TARGET": tuple(Series(euler_path(a, "mav_target"), ("target (telemetry)",), "deg", MAV)
                                  for a in EULER_AXES),
         "ACTUATOR_OUTPUT_STATUS": (
             Series(f"{ROTORS_PLOT}/{MAV}", tuple(f"ω{k + 1} telemetry" for k in range(4)), "rad/s", MAV),
@@ -508,7 +511,7 @@ def telemetry_series(n_links: int = 2) -> dict[str, tuple[Series, ...]]:
     for name, (i, leaf) in NVF_JOINTS.items():
         out[name] = (Series(joint_path(i, f"mav_{leaf}"), (f"{name} telemetry",), "deg", MAV),)
     for name, a in NVF_NN.items():
-        out[name] = (Series(delta_path(a, "mav_nn"), (f"{name} telemetry",), "N·m, FRD", MAV),)
+        out[name] = (Series(delta_path(a, "mav_nn"), ("NN (telemetry)",), "N·m, FRD", MAV),)
     return out
 
 
