@@ -45,3 +45,12 @@ def log_run(recorder: Recorder, res: object, model: Model | None = None) -> None
     send_series(recorder.rec, series, res.time_us, np.degrees(hil.euler_to_mav(res.euler_cmd.T)).T)
     truth.flush()
     ctrl.flush()
+
+
+def log_trace_file(recorder: Recorder, path: str, scenario: str, model: Model | None = None) -> None:
+    """Log a run saved by `RunResult.save` (.npz) — what `gcs reproduce`'s workers leave behind."""
+    from types import SimpleNamespace
+
+    with np.load(path) as d:
+        res = SimpleNamespace(**{k: d[k] for k in d.files if k != "meta"}, scenario=str(scenario))
+    log_run(recorder, res, model)

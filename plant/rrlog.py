@@ -672,3 +672,23 @@ def close_on_exit(close: Callable[[], None]) -> None:
         signal.signal(signal.SIGTERM, _guard.handler)
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _guard.handler)
+
+
+# --- the process shells' flags ----------------------------------------------------------------------------------
+
+def add_flags(parser: object) -> None:
+    """`--rrd FILE`, `--rrd-no-footer`, `--connect URL`, `--recording-id ID` on a process's argparse parser."""
+    g = parser.add_argument_group("rerun recording")
+    g.add_argument("--rrd", metavar="FILE", default=None, help="log the full-rate data to this rerun recording")
+    g.add_argument("--rrd-no-footer", action="store_true",
+                   help="write the recording without its footer (flat memory; `gcs` merges the parts)")
+    g.add_argument("--connect", metavar="URL", default=None,
+                   help="stream to a running rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy)")
+    g.add_argument("--recording-id", default=None,
+                   help=f"the run's recording id (default ${RECORDING_ID_ENV}, else a new one)")
+
+
+def recorder_from_args(args: object) -> Recorder | None:
+    """The process's recorder from `add_flags`' flags (None when neither --rrd nor --connect is given)."""
+    return open_recorder(getattr(args, "recording_id", None), getattr(args, "rrd", None),
+                         getattr(args, "connect", None), footer=not getattr(args, "rrd_no_footer", False))

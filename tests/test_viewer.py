@@ -141,3 +141,24 @@ def test_web_viewer_serves_on_loopback_only(web_session) -> None:
         assert viewer.wait_port(port)
         addrs = _listening(port)
         assert addrs and all(a == "0100007F" for a in addrs), (port, addrs)
+
+
+def test_a_saved_trace_file_is_logged_like_the_run(tmp_path: Path, case5_run) -> None:
+    from gcs.record import log_trace_file
+    npz = case5_run.save(tmp_path / "t.npz")
+    path = tmp_path / "t.rrd"
+    r = rrlog.open_recorder("trace", rrd=path, on_exit=False)
+    log_trace_file(r, str(npz), "5")
+    r.close()
+    rows, _, _ = read_rows(path)
+    assert rows[rrlog.euler_path("roll", rrlog.TRUE)].t_ns.size == case5_run.time_us.size
+
+
+def test_process_flags_open_a_recorder(tmp_path: Path) -> None:
+    p = argparse.ArgumentParser()
+    rrlog.add_flags(p)
+    assert rrlog.recorder_from_args(p.parse_args([])) is None
+    a = p.parse_args(["--rrd", str(tmp_path / "p.rrd"), "--rrd-no-footer", "--recording-id", "r-9"])
+    r = rrlog.recorder_from_args(a)
+    r.close()
+    assert [x.recording_id for x in RrdReader(str(tmp_path / "p.rrd")).recordings()] == ["r-9"]
