@@ -30,6 +30,16 @@ from plant.model import Model, default_model
 
 DT = DT_US * 1e-6                # s, the control period
 
+#: Why the adaptive term was switched off (Diag.fallback_reason), as the STATUSTEXT a process shell sends.
+FALLBACK_REASONS: dict[int, str] = {
+    K.FB_NONE: "",
+    K.FB_NONFINITE: "NN off: non-finite output, baseline flying",
+    K.FB_GROWTH: "NN off: sigma growing (Eq. 3.55), baseline flying",
+    K.FB_BOUND: "NN off: weights at bound, error growing",
+    K.FB_ATTITUDE: "NN off: attitude error > NN_SUP_E_MAX",
+}
+assert all(len(t) <= 50 for t in FALLBACK_REASONS.values())
+
 _ZERO3 = np.zeros(3)
 _ZERO3.setflags(write=False)
 
@@ -98,6 +108,11 @@ class ControllerState:
     @property
     def fallback(self) -> bool:
         return bool(self.x[K.S_FALLBACK] >= 0.5)
+
+    @property
+    def fallback_reason(self) -> int:
+        """Why the NN is off (`FALLBACK_REASONS` key; 0 while it flies or is disabled)."""
+        return int(self.x[K.S_FB_REASON])
 
     @property
     def int_q(self) -> np.ndarray:
@@ -201,8 +216,36 @@ class Diag:
 
     @property
     def fallback(self) -> bool:
-        """The NN went non-finite and the baseline is flying (latched until reset or NN_ENABLE toggles)."""
+        """The NN was switched off and the baseline is flying (latched until reset or NN_ENABLE toggles).
+
+        Either it went non-finite or the supervisor tripped (`fallback_reason` says which).
+        """
         return bool(self.d[K.D_FALLBACK] >= 0.5)
+
+    @property
+    def fallback_reason(self) -> int:
+        """Why the NN is off, latched: a `FALLBACK_REASONS` key (0 while the NN flies or is disabled)."""
+        return int(self.d[K.D_FB_REASON])
+
+    @property
+    def fallback_text(self) -> str:
+        """The latched reason as a STATUSTEXT line (<= 50 chars), "" when there is none."""
+        return FALLBACK_REASONS.get(self.fallback_reason, "NN off: unknown reason")
+
+    @property
+    def fallback_tripped(self) -> bool:
+        """The switch-off happened on this step (the one step a process shell should announce)."""
+        return int(self.d[K.D_FB_TRIP]) != K.FB_NONE
+
+    @property
+    def sup_V3m(self) -> float:
+        """Supervisor: V3m = 1/2 (sigma1' sigma1 + sigma2' sigma2), Eq. (3.46) (0 when it did not run)."""
+        return float(self.d[K.D_SUP_V])
+
+    @property
+    def sup_rate(self) -> float:
+        """Supervisor: the growth rate estimate d ln V3m / dt, 1/s (0 when it did not run)."""
+        return float(self.d[K.D_SUP_RATE])
 
     @property
     def nn_active(self) -> bool:

@@ -16,11 +16,13 @@ is `fcu.controller`. Symbols (thesis frames: world z up, body z up):
 | u_NN | u - W^T A(V^T X) | N m | 3.43 |
 | u_arm | -Kp q~ - Kd q~_dot - Ki int q~ + zeta0 | N m | 3.32 |
 | sat | (2/pi) atan(sigma/eps), replaces sign() | - | Sec. 4.1 |
+| V3m, rho | 1/2 (sigma1'sigma1 + sigma2'sigma2), the measurable part of V3; d ln V3m / dt | -, 1/s | 3.46, 3.55 |
 
 Departures and approximations, each on purpose: sign() -> atan (Sec. 4.1, against chattering); I*_0 part ~ I0
 (Assumption 1) and no gyroscopic compensation (Assumption 2), as the thesis; the leakage term of Eq. (3.44) is
 subtracted on both weights (the transcript's "+kappa gamma W" is a sign slip: added, it diverges); "- -Kp1" in
-Eq. (3.16) is a misprint for "- Kp1".
+Eq. (3.16) is a misprint for "- Kp1". Beyond the thesis: a supervisor (`supervise`) switches the NN off, latched,
+when its Lyapunov guarantee visibly fails, and a non-finite NN does the same.
 """
 
 from __future__ import annotations
@@ -38,14 +40,16 @@ G_EPS, G_TAUF = 18, 19
 G_NN_EN, G_GW, G_GV, G_KAPPA, G_WMAX, G_VMAX = 20, 21, 22, 23, 24, 25
 G_ALT_HOLD, G_COS_MIN, G_KPZ, G_KPVZ, G_KIVZ, G_VZMAX, G_ACCMAX = 26, 27, 28, 29, 30, 31, 32
 G_QMAX = 33
-G_ARM = 34                    # then Kp(n), Ki(n), Kd(n), zeta0(n)
+G_SUP_EN, G_SUP_SMIN, G_SUP_RATE, G_SUP_TAU, G_SUP_WFRAC, G_SUP_EMAX = 34, 35, 36, 37, 38, 39
+G_ARM = 40                    # then Kp(n), Ki(n), Kd(n), zeta0(n)
 
 # --- controller state vector --------------------------------------------------------------------------------
 S_INT_E1, S_INT_E2, S_PHIF, S_FINIT = 0, 3, 6, 9
 S_W = 10                      # 4x3, row-major
 S_V = 22                      # 7x3, row-major
 S_NN_ON, S_FALLBACK, S_ZREF, S_INT_VZ, S_ALT_INIT, S_STEPS = 43, 44, 45, 46, 47, 48
-S_INT_Q = 49                  # then n
+S_SUP_L, S_SUP_INIT, S_FB_REASON = 49, 50, 51    # supervisor: low-passed ln V3m, its start flag, latched reason
+S_INT_Q = 52                  # then n
 
 
 def state_size(n: int) -> int:
@@ -75,7 +79,11 @@ def target_size(n: int) -> int:
 D_SIGMA1, D_SIGMA2, D_OMEGA_C, D_E1, D_U, D_NN, D_E2, D_OMEGA_C_DOT, D_PHI_C = 0, 3, 6, 9, 12, 15, 18, 21, 24
 D_THRUST, D_WNORM, D_VNORM, D_SAT_ROTOR, D_SAT_JOINT, D_PROJ, D_FALLBACK, D_NN_ON, D_NONFINITE = (
     27, 28, 29, 30, 31, 32, 33, 34, 35)
-DIAG_SIZE = 36
+D_FB_REASON, D_SUP_V, D_SUP_RATE, D_FB_TRIP = 36, 37, 38, 39
+DIAG_SIZE = 40
+
+# --- why the adaptive term was switched off (latched in S_FB_REASON, reported in D_FB_REASON) ------------------
+FB_NONE, FB_NONFINITE, FB_GROWTH, FB_BOUND, FB_ATTITUDE = 0, 1, 2, 3, 4
 
 
 def pack_gains(g) -> np.ndarray:  # noqa: ANN001 - fcu.params.Gains (circular import)
@@ -96,6 +104,10 @@ def pack_gains(g) -> np.ndarray:  # noqa: ANN001 - fcu.params.Gains (circular im
     G[G_COS_MIN], G[G_KPZ], G[G_KPVZ], G[G_KIVZ] = g.alt.cos_min, g.alt.Kp_z, g.alt.Kp_vz, g.alt.Ki_vz
     G[G_VZMAX], G[G_ACCMAX] = g.alt.vz_max, g.alt.acc_max
     G[G_QMAX] = g.arm.q_max
+    sup = g.nn.sup
+    G[G_SUP_EN] = 1.0 if sup.enable else 0.0
+    G[G_SUP_SMIN], G[G_SUP_RATE], G[G_SUP_TAU] = sup.V_min, sup.rate, sup.tau
+    G[G_SUP_WFRAC], G[G_SUP_EMAX] = sup.w_frac, sup.e_max
     for k, a in enumerate((g.arm.Kp, g.arm.Ki, g.arm.Kd, g.arm.zeta0)):
         G[G_ARM + k * n:G_ARM + (k + 1) * n] = a
     G.setflags(write=False)
@@ -170,6 +182,50 @@ def _mtv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
             acc += A[i, j] * x[i]
         y[j] = acc
     return y
+
+
+@njit(cache=True)
+def supervise(G, dt, x, e1, sigma1, sigma2, diag) -> int:
+    """The supervisor of the adaptive term: the reason to switch it off this step (FB_*), or FB_NONE.
+
+    Runs while the NN flies (enabled, not fallen back). V3m = 1/2 (sigma1' sigma1 + sigma2' sigma2) is the
+    measurable part of the Lyapunov function V3 of Eq. (3.46); Theorem 3.45 (Eq. 3.55) promises V3_dot <= -2 mu V3
+    + c1, so V3m decays to the residual set D of Eq. (3.56). Its growth rate rho = d ln V3m / dt is estimated by a
+    dirty derivative, rho = (ln V3m - L) / tau with L = ln V3m low-passed over tau (exact discretisation).
+
+    The rule (thresholds are parameters, NN_SUP_*; the evidence is in `tests/test_supervisor.py`):
+    - FB_GROWTH: V3m > V_min and rho > rate. V3m far outside what any thesis case reaches (<= 9.5, the 6 deg
+      initial pitch step of phi1 in cases 4-5 and payload, where rho < 1/s) and still growing fast: the
+      guarantee of Eq. (3.55) has failed, so its assumptions (Assumption 1 I* ~ I0, Assumption 4) do not hold.
+    - FB_BOUND: max(||W||/W_M, ||V||/V_M) >= w_frac and rho > 0: the weights have run out of the ball of
+      Assumption 4 while the error still grows (in the thesis' cases the norms stay near 0.1 of the bound).
+    - FB_ATTITUDE: ||e1|| > e_max: a backstop well below 30 deg (the thesis' cases stay within 6 deg); it does not
+      prove the NN is at fault, it hands the vehicle back to the baseline outside the validated envelope.
+    x is the step's new state (its S_SUP_* entries are advanced here); the caller latches the switch-off: the
+    baseline flies from this step on, its integrals continue, the weights stay frozen where they were.
+    """
+    tau = G[G_SUP_TAU]
+    V3m = 0.5 * (np.sum(sigma1 * sigma1) + np.sum(sigma2 * sigma2))
+    lv = math.log(max(V3m, 1e-12))
+    if x[S_SUP_INIT] < 0.5:                               # first supervised step: no growth seen yet
+        x[S_SUP_L] = lv
+        x[S_SUP_INIT] = 1.0
+    L = x[S_SUP_L]
+    rho = (lv - L) / tau
+    x[S_SUP_L] = L + (1.0 - math.exp(-dt / tau)) * (lv - L)
+    diag[D_SUP_V] = V3m
+    diag[D_SUP_RATE] = rho
+    if G[G_SUP_EN] < 0.5:
+        return FB_NONE
+    if V3m > G[G_SUP_SMIN] and rho > G[G_SUP_RATE]:
+        return FB_GROWTH
+    wf = max(math.sqrt(np.sum(x[S_W:S_W + 12] ** 2)) / G[G_WMAX],
+             math.sqrt(np.sum(x[S_V:S_V + 21] ** 2)) / G[G_VMAX])
+    if wf >= G[G_SUP_WFRAC] and rho > 0.0:
+        return FB_BOUND
+    if math.sqrt(np.sum(e1 * e1)) > G[G_SUP_EMAX]:
+        return FB_ATTITUDE
+    return FB_NONE
 
 
 @njit(cache=True)
@@ -293,10 +349,20 @@ def control_kernel(G, V0, I6, R0, p, rotor, tau_max, I0, I0inv, m_total, grav, d
                 for b in range(3):
                     s_out[S_V + 3 * a + b] = V0[a, b]
             s_out[S_FALLBACK] = 0.0
+            s_out[S_FB_REASON] = FB_NONE
+            s_out[S_SUP_INIT] = 0.0
         s_out[S_NN_ON] = 1.0
     else:
         s_out[S_NN_ON] = 0.0
         s_out[S_FALLBACK] = 0.0
+        s_out[S_FB_REASON] = FB_NONE
+        s_out[S_SUP_INIT] = 0.0
+    trip = FB_NONE
+    if enable and s_out[S_FALLBACK] < 0.5 and nonfinite == 0.0:
+        trip = supervise(G, dt, s_out, e1, sigma1, sigma2, diag)
+        if trip != FB_NONE:                               # latched: the baseline flies from this step on
+            s_out[S_FALLBACK] = 1.0
+            s_out[S_FB_REASON] = trip
     W = s_out[S_W:S_W + 12].reshape((4, 3)).copy()
     V = s_out[S_V:S_V + 21].reshape((7, 3)).copy()
     if enable and s_out[S_FALLBACK] < 0.5 and nonfinite == 0.0:
@@ -336,6 +402,8 @@ def control_kernel(G, V0, I6, R0, p, rotor, tau_max, I0, I0inv, m_total, grav, d
                     s_out[S_V + 3 * a + b] = Vn[a, b]
         else:                                             # fall back to the baseline, and say so (diag)
             s_out[S_FALLBACK] = 1.0
+            s_out[S_FB_REASON] = FB_NONFINITE
+            trip = FB_NONFINITE
             for i in range(3):
                 y[i] = 0.0
             for k in range(12):
@@ -427,3 +495,5 @@ def control_kernel(G, V0, I6, R0, p, rotor, tau_max, I0, I0inv, m_total, grav, d
     diag[D_FALLBACK] = s_out[S_FALLBACK]
     diag[D_NN_ON] = 1.0 if (enable and s_out[S_FALLBACK] < 0.5) else 0.0
     diag[D_NONFINITE] = nonfinite
+    diag[D_FB_REASON] = s_out[S_FB_REASON]
+    diag[D_FB_TRIP] = trip

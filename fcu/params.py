@@ -10,6 +10,7 @@ never see a parameter name: `gains_from_params` is the only place names become g
 | SMC_ | outer and inner sliding-mode loops, atan width, command filter | 3.13-3.16, 3.21-3.24, Sec. 4.1 |
 | ARM_ | arm PID and joint target limits | 3.32 |
 | NN_ | adaptive neural network | 3.38-3.44, Assumption 4 |
+| NN_SUP_ | supervisor of the NN: the switch-off to the baseline (beyond the thesis) | 3.46, 3.55 |
 | ALT_ | trim thrust and the altitude hold (beyond the thesis) | spec/control.md |
 """
 
@@ -95,6 +96,19 @@ PARAMS: tuple[ParamDef, ...] = (
              "spec/control.md"),
     ParamDef("ALT_ACC_MAX", 5.0, 0.1, 20.0, "m/s^2", "altitude hold: largest vertical acceleration command "
              "(also bounds the integral)", "spec/control.md"),
+    # Appended after ALT_ so that the older parameters keep their PARAM_REQUEST_LIST indices.
+    ParamDef("NN_SUP_EN", 1.0, 0.0, 1.0, "bool", "supervisor of the NN on (1): switch it off, latched, when it "
+             "makes things worse", "3.46, 3.55"),
+    ParamDef("NN_SUP_V_MIN", 10.0, 0.0, 1e6, "-", "supervisor: V3m = (|sigma1|^2 + |sigma2|^2)/2 above which "
+             "growth trips it (thesis cases <= 9.5)", "3.46"),
+    ParamDef("NN_SUP_RATE", 2.0, 0.0, 1e3, "1/s", "supervisor: growth rate d ln V3m/dt that trips it above "
+             "NN_SUP_V_MIN", "3.55"),
+    ParamDef("NN_SUP_TAU", 0.1, 0.01, 10.0, "s", "supervisor: time constant of the growth-rate estimate",
+             "3.55"),
+    ParamDef("NN_SUP_WFRAC", 0.95, 0.0, 1.0, "-", "supervisor: weight norm / bound at which a growing error trips "
+             "it", "3.42, Assumption 4"),
+    ParamDef("NN_SUP_E_MAX", math.radians(15.0), 0.0, math.pi, "rad", "supervisor: attitude error |e1| that "
+             "trips it (a backstop, well below 30 deg)", "3.9"),
 )
 
 #: V(0) = V0_SCALE * default_rng(NN_SEED).standard_normal((7, 3)) (spec/control.md). A constant, not a parameter,
@@ -165,8 +179,20 @@ class ArmGains:
 
 
 @dataclass(frozen=True, slots=True)
+class SupGains:
+    """The supervisor of the NN (`fcu.kernels.supervise`): when the adaptive term is switched off (Eqs. 3.46, 3.55)."""
+
+    enable: bool = True
+    V_min: float = 10.0          # V3m floor of the growth rule
+    rate: float = 2.0            # 1/s, growth rate of ln V3m that trips it
+    tau: float = 0.1             # s, time constant of the rate estimate
+    w_frac: float = 0.95         # weight norm / bound of the bound rule
+    e_max: float = math.radians(15.0)   # rad, attitude backstop
+
+
+@dataclass(frozen=True, slots=True)
 class NNGains:
-    """The adaptive NN (Eqs. 3.38-3.44) and the ball of Assumption 4."""
+    """The adaptive NN (Eqs. 3.38-3.44), the ball of Assumption 4 and the supervisor."""
 
     enable: bool
     gamma_w: float
@@ -175,6 +201,7 @@ class NNGains:
     W_max: float
     V_max: float
     seed: int
+    sup: SupGains = field(default_factory=SupGains)
 
 
 @dataclass(frozen=True, slots=True)
@@ -235,8 +262,10 @@ def gains_from_params(values: Mapping[str, float] | None = None) -> Gains:
                    tri("SMC_LAM2", _AX_B), tri("SMC_KP2", _AX_B), tri("SMC_KS2", _AX_B),
                    v["SMC_EPS"], v["SMC_TAU_F"])
     arm = ArmGains(pair("ARM_KP"), pair("ARM_KI"), pair("ARM_KD"), pair("ARM_Z0"), v["ARM_QMAX"])
+    sup = SupGains(v["NN_SUP_EN"] >= 0.5, v["NN_SUP_V_MIN"], v["NN_SUP_RATE"], v["NN_SUP_TAU"], v["NN_SUP_WFRAC"],
+                   v["NN_SUP_E_MAX"])
     nn = NNGains(v["NN_ENABLE"] >= 0.5, v["NN_GAMMA_W"], v["NN_GAMMA_V"], v["NN_KAPPA"], v["NN_WMAX"],
-                 v["NN_VMAX"], int(v["NN_SEED"]))
+                 v["NN_VMAX"], int(v["NN_SEED"]), sup)
     alt = AltGains(v["ALT_HOLD"] >= 0.5, v["ALT_COS_MIN"], v["ALT_KP"], v["ALT_VEL_KP"], v["ALT_VEL_KI"],
                    v["ALT_VZ_MAX"], v["ALT_ACC_MAX"])
     return Gains(smc, arm, nn, alt, dict(v))
@@ -258,6 +287,8 @@ def params_from_gains(g: Gains) -> dict[str, float]:
     out.update(NN_ENABLE=float(g.nn.enable), NN_GAMMA_W=g.nn.gamma_w, NN_GAMMA_V=g.nn.gamma_v,
                NN_KAPPA=g.nn.kappa, NN_WMAX=g.nn.W_max, NN_VMAX=g.nn.V_max,
                NN_SEED=float(g.nn.seed))
+    out.update(NN_SUP_EN=float(g.nn.sup.enable), NN_SUP_V_MIN=g.nn.sup.V_min, NN_SUP_RATE=g.nn.sup.rate,
+               NN_SUP_TAU=g.nn.sup.tau, NN_SUP_WFRAC=g.nn.sup.w_frac, NN_SUP_E_MAX=g.nn.sup.e_max)
     out.update(ALT_HOLD=float(g.alt.hold), ALT_COS_MIN=g.alt.cos_min, ALT_KP=g.alt.Kp_z, ALT_VEL_KP=g.alt.Kp_vz,
                ALT_VEL_KI=g.alt.Ki_vz, ALT_VZ_MAX=g.alt.vz_max, ALT_ACC_MAX=g.alt.acc_max)
     return {p.name: out[p.name] for p in PARAMS}

@@ -10,6 +10,9 @@ frame, radians, functions of the simulated time t = time_us * 1e-6 only, so ever
 | 6 | phi2 | baseline, adaptive | 0.07 | trim |
 | 7 | phi3 | baseline, adaptive | 0.2 | trim |
 | payload | phi1 | baseline, adaptive | 0.05 | hold |
+| stress-10xd2 | phi1 | baseline, adaptive | 0.08 (as 4) | trim |
+| stress-dstep, stress-dstep2 | phi1 | baseline, adaptive | 0.05 (as 5) | trim |
+| stress-payload0 | phi1 | baseline, adaptive | 0.05 (as payload) | hold |
 
 phi1 = 6 deg [sin t, cos t, sin t], unfiltered with its analytic derivatives (an initial 6 deg pitch step);
 phi2 = [6, 6, 0] deg for 8 s then [-6, -6, 0] deg for 8 s, repeating; phi3 = [10, 10, 0] deg; phi2 and phi3 go
@@ -105,7 +108,15 @@ SCENARIOS: dict[str, FlightScenario] = {
     "6": FlightScenario("6", "phi2", _BA, 0.07, False, {"baseline": 5.1627, "adaptive": 4.0739}),
     "7": FlightScenario("7", "phi3", _BA, 0.2, False, {"baseline": 2.7159, "adaptive": 1.6394}),
     "payload": FlightScenario("payload", "phi1", _BA, 0.05, True, {}, gripper_s=(5.0, 15.0)),
+    # Stress cases of the NN supervisor (uncertainty far beyond the thesis; plant.scenarios holds it).
+    "stress-10xd2": FlightScenario("stress-10xd2", "phi1", _BA, 0.08, False, {}),
+    "stress-dstep": FlightScenario("stress-dstep", "phi1", _BA, 0.05, False, {}),
+    "stress-dstep2": FlightScenario("stress-dstep2", "phi1", _BA, 0.05, False, {}),
+    "stress-payload0": FlightScenario("stress-payload0", "phi1", _BA, 0.05, True, {}),
 }
+
+#: The stress cases of the NN supervisor (not part of `gcs reproduce` by default).
+STRESS_CASES = ("stress-10xd2", "stress-dstep", "stress-dstep2", "stress-payload0")
 
 #: The cases `gcs reproduce` flies by default (the seven thesis cases and the payload case: 13 runs).
 REPRODUCE_CASES = ("1", "2", "3", "4", "5", "6", "7", "payload")

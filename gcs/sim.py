@@ -64,6 +64,13 @@ class RunResult:
     V_norm: np.ndarray                        # (K,)
     counts: dict[str, int] = field(default_factory=dict)   # saturations, projections, fallback, contact
     version: str = ""
+    fallback_reason: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int8))  # (K,) latched code
+
+    @property
+    def fallback_step(self) -> int | None:
+        """The first step flown on the baseline after the NN was switched off, or None (never)."""
+        on = np.flatnonzero(self.fallback_reason)
+        return int(on[0]) if on.size else None
 
     @property
     def err(self) -> np.ndarray:
@@ -172,4 +179,5 @@ def run(scenario_name: str, controller: str = "baseline", duration_s: float = 20
                      gamma=fs.gamma if controller == "adaptive" else None, time_us=T, x=X, euler=E, euler_cmd=EC,
                      euler_cmd_filtered=v3(K.D_PHI_C), q_cmd=QC, omega_c=OM, tau_c=TC, sigma1=v3(K.D_SIGMA1),
                      sigma2=v3(K.D_SIGMA2), nn_delta=v3(K.D_NN), W_norm=D[:, K.D_WNORM].copy(),
-                     V_norm=D[:, K.D_VNORM].copy(), counts=counts, version=version())
+                     V_norm=D[:, K.D_VNORM].copy(), counts=counts, version=version(),
+                     fallback_reason=D[:, K.D_FB_REASON].astype(np.int8))

@@ -1,19 +1,22 @@
 """The plant's half of each named scenario: the uncertainty Delta(t) and the payload it carries (thesis Sec. 4.1).
 
 Keyed by the same names as `fcu.scenarios` (the command profiles): "1".."7" (Tables 4.4-4.5) and "payload"
-(beyond the thesis: a 0.3 kg point mass held at the end effector from t = 5 s to 15 s, no additive Delta), plus
-"free" (nothing unknown: for flights from a ground tool). The plant must not import fcu: the two halves meet only
-through the name.
+(beyond the thesis: a 0.3 kg point mass held at the end effector from t = 5 s to 15 s, no additive Delta),
+"free" (nothing unknown: for flights from a ground tool), and the stress cases of the NN supervisor, far beyond
+the thesis: "stress-10xd2" (10 Delta2), "stress-dstep" / "stress-dstep2" (Delta1 plus a step of [1, -1, 0.2] /
+[2, -2, 0.4] N m at 5 s) and "stress-payload0" (the 0.3 kg payload held from t = 0). The plant must not import
+fcu: the two halves meet only through the name.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from plant.model import Model
-from plant.payload import NO_PAYLOAD, Payload, PayloadSchedule, Uncertainty, delta1, delta2
+from plant.payload import NO_PAYLOAD, Payload, PayloadSchedule, Uncertainty, delta1, delta2, scaled
 
 
 @dataclass(frozen=True)
@@ -48,8 +51,24 @@ class PlantScenario:
         return I
 
 
+@dataclass(frozen=True)
+class Stepped:
+    """An uncertainty plus a constant moment from t0_s on: base(t) + step (N m, body) for t >= t0_s."""
+
+    base: Uncertainty
+    t0_s: float
+    step: tuple[float, float, float]
+
+    def __call__(self, t: float) -> np.ndarray:
+        d = self.base(t)
+        return d + np.asarray(self.step) if t >= self.t0_s else d
+
+
 PAYLOAD_MASS_KG = 0.3
 PAYLOAD_HOLD_S = (5.0, 15.0)
+STRESS_STEP_S = 5.0                        # s, when the step in Delta comes
+STRESS_STEP_NM = (1.0, -1.0, 0.2)          # N m, body: the NN copes, the baseline alone does not
+STRESS_STEP2_NM = (2.0, -2.0, 0.4)         # N m, body: beyond both controllers
 
 SCENARIOS: dict[str, PlantScenario] = {
     "1": PlantScenario("1", "no uncertainty"),
@@ -63,6 +82,15 @@ SCENARIOS: dict[str, PlantScenario] = {
         "payload", f"{PAYLOAD_MASS_KG} kg point mass at the end effector from {PAYLOAD_HOLD_S[0]:g} s to "
                    f"{PAYLOAD_HOLD_S[1]:g} s, no additive Delta",
         payload=PayloadSchedule(Payload(PAYLOAD_MASS_KG), (PAYLOAD_HOLD_S,))),
+    "stress-10xd2": PlantScenario("stress-10xd2", "10 Delta2 = [10 sin t, 0, 0] N m (beyond the thesis)",
+                                  delta=scaled(delta2, 10.0)),
+    "stress-dstep": PlantScenario("stress-dstep", f"Delta1 plus a step of {STRESS_STEP_NM} N m at "
+                                  f"{STRESS_STEP_S:g} s", delta=Stepped(delta1, STRESS_STEP_S, STRESS_STEP_NM)),
+    "stress-dstep2": PlantScenario("stress-dstep2", f"Delta1 plus a step of {STRESS_STEP2_NM} N m at "
+                                   f"{STRESS_STEP_S:g} s", delta=Stepped(delta1, STRESS_STEP_S, STRESS_STEP2_NM)),
+    "stress-payload0": PlantScenario(
+        "stress-payload0", f"{PAYLOAD_MASS_KG} kg point mass at the end effector from t = 0, no additive Delta",
+        payload=PayloadSchedule(Payload(PAYLOAD_MASS_KG), ((0.0, math.inf),))),
     "free": PlantScenario("free", "nothing unknown; a gripper grasp picks up a 0.3 kg point mass",
                           payload=PayloadSchedule(Payload(PAYLOAD_MASS_KG)), grasp_by_gripper=True),
 }
