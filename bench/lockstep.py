@@ -37,7 +37,7 @@ def echo_plant(port: int, steps: int) -> None:
     """The plant's loop without physics: encode a measurement, send, wait for the answer, decode it."""
     model = default_model()
     x = initial_state(model)
-    link = Link(("127.0.0.1", port), 1, hil.COMP_PLANT)
+    link = Link(("127.0.0.1", port), 1, hil.COMP_PLANT, lean=True)
     while True:
         frames, addr = link.recv(1.0)
         if any(m.get_type() == "HEARTBEAT" for m in frames):
@@ -63,7 +63,7 @@ def echo_plant(port: int, steps: int) -> None:
 
 def echo_fcu(port: int) -> None:
     """The fcu's loop without control: decode the three frames, answer zeros with the same time_usec."""
-    link = Link(("127.0.0.1", 0), 1, hil.COMP_FCU)
+    link = Link(("127.0.0.1", 0), 1, hil.COMP_FCU, lean=True)
     link.send(hil.pack(link.mav, link.mav.heartbeat_encode(2, 0, 0, 0, 0)), ("127.0.0.1", port))
     zeros = hil.encode_controls(np.zeros(4), np.zeros(2), False)
     last = 0.0

@@ -115,7 +115,7 @@ class FcuProcess:
         self._gains_version = self.ground.params.version
         links = []
         try:
-            self.hil = Link((args.bind, 0), self.sysid, hil.COMP_FCU, "fcu HIL client")
+            self.hil = Link((args.bind, 0), self.sysid, hil.COMP_FCU, "fcu HIL client", lean=True)
             links.append(self.hil)
             gp = GCS_PORT + n if args.gcs_port is None else args.gcs_port
             ap = API_PORT + n if args.api_port is None else args.api_port

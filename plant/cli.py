@@ -113,7 +113,7 @@ class PlantProcess:
         sc, self.duration = _scenario(args)
         model = default_model()
         self.core = PlantCore(model, initial_state(model, on_ground=args.on_ground), sc)
-        self.link = Link((args.bind, port), self.sysid, hil.COMP_PLANT, "plant HIL port")
+        self.link = Link((args.bind, port), self.sysid, hil.COMP_PLANT, "plant HIL port", lean=True)
         self.stats = LinkStats()
         self.peer: Address | None = None
         self.peer_sys: int | None = None

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
+from plant import hilcodec
 from plant.params import VALUES
 
 OMEGA_MAX = VALUES["omega_max"]      # rad/s: controls[0:4] = omega_c / OMEGA_MAX
@@ -191,6 +192,14 @@ FRAME_TYPES = ("HIL_SENSOR", "HIL_STATE_QUATERNION", "DEBUG_FLOAT_ARRAY")
 G_MG = 9.80665 / 1000.0            # m/s^2 per mG (HIL_STATE_QUATERNION x/y/zacc)
 
 
+_ID_SENSOR = mavlink2.MAVLINK_MSG_ID_HIL_SENSOR
+_ID_STATE = mavlink2.MAVLINK_MSG_ID_HIL_STATE_QUATERNION
+_ID_ARM = mavlink2.MAVLINK_MSG_ID_DEBUG_FLOAT_ARRAY
+_ID_CONTROLS = mavlink2.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS
+_ARM_NAME = ARM_NAME.encode()
+_ZEROS58 = (0.0,) * 58
+
+
 def system_id(instance: int = 0) -> int:
     """The vehicle's MAVLink system id for `--instance N` (fcu and plant share it): 1 + N."""
     return 1 + int(instance)
@@ -216,18 +225,20 @@ def encode_measurement(mav: mavlink2.MAVLink, m: Measurement) -> bytes:
     Lossless: every number of `m` crosses in its own wire type, so `decode_measurement` gives `m` back.
     """
     t = m.time_us
-    a = [float(v) for v in m.accel]
-    g = [float(v) for v in m.gyro]
-    r = [float(v) for v in m.rates]
+    a = m.accel.tolist()
+    g = m.gyro.tolist()
+    r = m.rates.tolist()
     acc_mg = [max(-32767, min(32767, int(round(v / G_MG)))) for v in a]
-    sensor = mav.hil_sensor_encode(t, a[0], a[1], a[2], g[0], g[1], g[2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                                   SENSOR_FIELDS)
-    state = mav.hil_state_quaternion_encode(t, [float(v) for v in m.quat], r[0], r[1], r[2],
-                                            m.lat, m.lon, m.alt, int(m.vel[0]), int(m.vel[1]), int(m.vel[2]),
-                                            0, 0, acc_mg[0], acc_mg[1], acc_mg[2])
-    data = [float(v) for v in m.arm] + [0.0] * (58 - m.arm.size)
-    arm = mav.debug_float_array_encode(t, ARM_NAME.encode(), ARM_ARRAY_ID, data)
-    return pack(mav, sensor) + pack(mav, state) + pack(mav, arm)
+    q = m.quat.tolist()
+    data = m.arm.tolist()
+    # wire order of each message (pymavlink's generated field order; hilcodec checks it against pymavlink)
+    sensor = hilcodec.pack(mav, _ID_SENSOR, (t, a[0], a[1], a[2], g[0], g[1], g[2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                             0.0, SENSOR_FIELDS, 0))
+    state = hilcodec.pack(mav, _ID_STATE, (t, q[0], q[1], q[2], q[3], r[0], r[1], r[2], m.lat, m.lon, m.alt,
+                                           int(m.vel[0]), int(m.vel[1]), int(m.vel[2]), 0, 0,
+                                           acc_mg[0], acc_mg[1], acc_mg[2]))
+    arm = hilcodec.pack(mav, _ID_ARM, (t, ARM_ARRAY_ID, _ARM_NAME, *data, *_ZEROS58[len(data):]))
+    return sensor + state + arm
 
 
 def decode_measurement(sensor: object, state: object, arm: object, n_links: int) -> Measurement:
@@ -263,9 +274,8 @@ def same_measurement(a: Measurement, b: Measurement) -> bool:
 
 def encode_controls_msg(mav: mavlink2.MAVLink, time_us: int, controls: np.ndarray, armed: bool) -> bytes:
     """HIL_ACTUATOR_CONTROLS for step time_us: lockstep flag set, the armed flag in `mode`."""
-    msg = mav.hil_actuator_controls_encode(int(time_us), [float(v) for v in controls],
-                                           MODE_ARMED if armed else 0, LOCKSTEP_FLAG)
-    return pack(mav, msg)
+    return hilcodec.pack(mav, _ID_CONTROLS, (int(time_us), LOCKSTEP_FLAG, *np.asarray(controls, np.float32).tolist(),
+                                             MODE_ARMED if armed else 0))
 
 
 def decode_controls_msg(msg: object) -> tuple[int, np.ndarray, bool]:

@@ -1,4 +1,4 @@
-"""A lean MAVLink 2 UDP endpoint: one socket read per datagram, `parse_buffer`, the caller dispatches."""
+"""A lean MAVLink 2 UDP endpoint: one socket read per datagram, one parse of it, the caller dispatches."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import socket
 import time
 from dataclasses import dataclass
 
+from plant import hilcodec
 from plant.hil import mav_link
 
 Address = tuple[str, int]
@@ -32,9 +33,11 @@ class Link:
 
     `recv(timeout)` does one socket read and returns the frames of that datagram with the sender's address;
     `send(data, addr)` sends bytes. Nothing here knows any message type: the caller dispatches on get_type().
+    lean: parse with `plant.hilcodec` (the lockstep link: its four messages decode without pymavlink's per-byte
+    parser; anything else still goes through pymavlink's decode) instead of pymavlink's `parse_buffer`.
     """
 
-    def __init__(self, bind: Address, system: int, component: int, what: str = "link") -> None:
+    def __init__(self, bind: Address, system: int, component: int, what: str = "link", lean: bool = False) -> None:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self.sock.bind(bind)
@@ -48,6 +51,7 @@ class Link:
         self.address: Address = self.sock.getsockname()
         self.mav = mav_link(system, component)
         self.counters = LinkCounters()
+        self.lean = lean
         self._timeout: float | None = -1.0
 
     def _read(self, timeout: float | None) -> tuple[bytes, Address] | None:
@@ -84,6 +88,11 @@ class Link:
         c = self.counters
         c.datagrams_in += 1
         mav = self.mav
+        if self.lean:
+            good, bad = hilcodec.parse(mav, data)
+            c.bad_frames += bad
+            c.frames_in += len(good)
+            return good, addr
         try:
             msgs = mav.parse_buffer(data) or []
         except Exception:                     # pymavlink raises MAVError (or worse) on some garbage
