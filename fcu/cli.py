@@ -15,7 +15,8 @@ from fcu import controller as ctl
 from fcu import scenarios
 from fcu.ground import Ground, Out, Telemetry
 from fcu.params import gains_from_params
-from plant import hil
+from fcu.tlog import TlogWriter
+from plant import hil, rrlog
 from plant.cli import SPIN_S, Stop
 from plant.frames import euler_from_quat
 from plant.link import Address, Link, PortInUse
@@ -78,6 +79,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stall-ms", type=float, default=500.0, help="stall timeout, wall ms (default 500)")
     p.add_argument("--status-s", type=float, default=5.0, help="status line period, wall s (0: never)")
     p.add_argument("--summary", default=None, help="write the exit summary as JSON to this file")
+    p.add_argument("--tlog", default=None, metavar="FILE",
+                   help="record every MAVLink frame the fcu receives and sends, on every link, to this .tlog")
+    rrlog.add_flags(p)
     return p
 
 
@@ -131,6 +135,12 @@ class FcuProcess:
                        GroundLink(a, ("127.0.0.1", ar) if ar else None, "api")]
         self.stats = HilStats()
         self.stop = Stop()
+        self.tlog = TlogWriter(args.tlog) if args.tlog else None
+        if self.tlog is not None:
+            for lk in (self.hil, g, a):
+                lk.tap = self.tlog.write
+        self.rr = rrlog.recorder_from_args(args)         # after Stop: its SIGTERM/SIGINT handlers stay
+        self.ctl_log = self.rr.control(self.model.n_links) if self.rr else None
         self.paired: Address | None = None
         self.last_hil = -math.inf
         self.stalled = False
@@ -208,6 +218,9 @@ class FcuProcess:
         out, diag = self.controller.step(core, target)
         self.load = (time.perf_counter() - c0) / ctl.DT
         omega_c, tau_c = (out.omega_c, out.tau_c) if g.armed else (np.zeros(4), np.zeros(self.model.n_links))
+        if self.ctl_log is not None:
+            self.ctl_log.log_step(meas.time_us, diag.euler_c, diag.Omega_c, target.q, tau_c, omega_c,
+                                  diag.nn_delta, diag.sigma1, diag.sigma2, self.load)
         controls = hil.encode_controls(omega_c, tau_c, out.gripper)
         self.last_answer = hil.encode_controls_msg(self.hil.mav, meas.time_us, controls, g.armed)
         self.last_t = meas.time_us
@@ -308,6 +321,10 @@ class FcuProcess:
                 json.dump(summary, f, indent=1)
         for lk in [self.hil] + [gl.link for gl in self.glinks]:
             lk.close()
+        if self.tlog is not None:
+            self.tlog.close()
+        if self.rr is not None:
+            self.rr.close()
         return 0
 
 

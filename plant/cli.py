@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from plant import hil, scenarios
+from plant import hil, rrlog, scenarios
 from plant.link import Address, Link, PortInUse
 from plant.lockstep import PlantCore
 from plant.model import default_model
@@ -80,6 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resend-ms", type=float, default=50.0, help="resend timeout, wall ms (default 50)")
     p.add_argument("--stall-ms", type=float, default=500.0, help="stall timeout, wall ms (default 500)")
     p.add_argument("--status-s", type=float, default=5.0, help="status line period, wall s (0: never)")
+    rrlog.add_flags(p)
     return p
 
 
@@ -125,6 +126,8 @@ class PlantProcess:
             self.writer = TrajectoryWriter(args.trajectory, model.n_links)
         self.stop = Stop()
         self.t_warm: float | None = None
+        self.rr = rrlog.recorder_from_args(args)         # after Stop: its SIGTERM/SIGINT handlers stay
+        self.truth = self.rr.truth(model) if self.rr else None
 
     def log(self, text: str) -> None:
         print(f"plant: {text}", flush=True)
@@ -234,7 +237,11 @@ class PlantProcess:
             if self.writer is not None:
                 self.writer.append(t_us, core.x, controls)
             was_contact = core.contact
+            x_k = core.x                                # advance() rebinds core.x: x_k stays the state at t_k
             core.advance(controls)
+            if self.truth is not None:
+                delta = core.scenario.delta
+                self.truth.log_step(t_us, x_k, None if delta is None else delta(t_us * 1e-6), core.holding)
             if core.counters.steps == WARM_STEPS:
                 self.t_warm = time.monotonic()
             if core.contact != was_contact:
@@ -252,6 +259,8 @@ class PlantProcess:
         """Close the trajectory file, print and (optionally) write the summary."""
         if self.writer is not None:
             self.writer.close()
+        if self.rr is not None:
+            self.rr.close()
         c = self.core.counters
         summary = {"process": "plant", "system": self.sysid, "sim_time_s": self.core.t_us * 1e-6,
                    "wall_s": wall, "steps_per_s": c.steps / wall if wall > 0 else 0.0, "steps_per_s_steady": steady,

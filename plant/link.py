@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import socket
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from plant import hilcodec
@@ -35,6 +36,8 @@ class Link:
     `send(data, addr)` sends bytes. Nothing here knows any message type: the caller dispatches on get_type().
     lean: parse with `plant.hilcodec` (the lockstep link: its four messages decode without pymavlink's per-byte
     parser; anything else still goes through pymavlink's decode) instead of pymavlink's `parse_buffer`.
+    tap: when set, called with every raw datagram received (before parsing) and sent (before `sendto`), e.g. a
+    `fcu.tlog.TlogWriter.write`; None (the default) costs one attribute test per datagram.
     """
 
     def __init__(self, bind: Address, system: int, component: int, what: str = "link", lean: bool = False) -> None:
@@ -52,6 +55,7 @@ class Link:
         self.mav = mav_link(system, component)
         self.counters = LinkCounters()
         self.lean = lean
+        self.tap: Callable[[bytes], object] | None = None
         self._timeout: float | None = -1.0
 
     def _read(self, timeout: float | None) -> tuple[bytes, Address] | None:
@@ -85,6 +89,8 @@ class Link:
             if got is None:
                 return [], None
         data, addr = got
+        if self.tap is not None:
+            self.tap(data)
         c = self.counters
         c.datagrams_in += 1
         mav = self.mav
@@ -112,6 +118,8 @@ class Link:
 
     def send(self, data: bytes, addr: Address) -> None:
         """Send one datagram; a peer that went away (ICMP port unreachable) is not an error."""
+        if self.tap is not None:
+            self.tap(data)
         try:
             self.sock.sendto(data, addr)
             self.counters.datagrams_out += 1
