@@ -41,14 +41,19 @@ def score(traj_path: str | Path, case: str) -> dict[str, object]:
 
 
 def fly(case: str, controller: str, ports: Ports, instance: int, speed: str, out: Path,
-        duration_s: float = RUN_S) -> dict[str, object]:
-    """One run over the wire; returns its JSON row (scores, both processes' counts, the trajectory file)."""
+        duration_s: float = RUN_S, vs: object | None = None) -> dict[str, object]:
+    """One run over the wire; returns its JSON row (scores, both processes' counts, the trajectory file).
+
+    vs: a `gcs.viewer.ViewerSession` both processes log into (its recording id, its parts); the caller merges.
+    """
     stem = f"case{case}_{controller}"
     traj, ps, fs_ = out / f"{stem}.npy", out / f"{stem}_plant.json", out / f"{stem}_fcu.json"
     pair = Pair(ports, instance, log_dir=out,
                 plant_args=["--scenario", case, "--duration", f"{duration_s:g}", "--speed", speed,
-                            "--trajectory", str(traj), "--summary", str(ps), "--status-s", "0"],
-                fcu_args=["--scenario", case, "--controller", controller, "--summary", str(fs_), "--status-s", "0"])
+                            "--trajectory", str(traj), "--summary", str(ps), "--status-s", "0",
+                            *(vs.child_args("plant") if vs is not None else [])],
+                fcu_args=["--scenario", case, "--controller", controller, "--summary", str(fs_), "--status-s", "0",
+                          *(vs.child_args("fcu") if vs is not None else [])])
     for name in ("plant", "fcu"):
         (out / f"{name}.log").unlink(missing_ok=True)
     t0 = time.perf_counter()
@@ -89,13 +94,30 @@ def _run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     ports = Ports.of(args)
     runs = []
+    from gcs import viewer
+    vs = viewer.start(args)
+    base_id = vs.recording_id
+    if vs.web_url:
+        print(f"web viewer at {vs.web_url}")
     for c in sc.controllers:
-        r = fly(case, c, ports, args.instance, args.speed, out, args.duration)
+        if len(sc.controllers) > 1:
+            vs.recording_id = f"{base_id}-{c}"      # one recording per run, all in the one --rrd file
+        rec = vs.recorder("gcs")                    # the blueprint
+        try:
+            r = fly(case, c, ports, args.instance, args.speed, out, args.duration, vs)
+        finally:
+            if rec is not None:
+                rec.close()
+            vs.merge_parts()
         th = r["thesis_rms_deg"]
         print(f"case {case} {c:<8s}: RMS {r['rms_deg']:.4f} deg (thesis {th if th is not None else '-'}), "
               f"{r['plant']['steps']} steps over UDP, resends {r['plant']['resends']}, "
               f"{r['plant']['steps_per_s']:.0f} steps/s; trajectory {r['trace']}")
         runs.append(r)
+    vs.stop_servers()
+    if vs.rrd is not None:
+        print(f"recording: {vs.rrd}  (recording id{'s' if len(runs) > 1 else ''} "
+              f"{', '.join(base_id + ('-' + r['controller'] if len(runs) > 1 else '') for r in runs)})")
     doc = {"runs": runs, "duration_s": args.duration, "frame": "thesis (world z up, body z up); angles in degrees",
            "transport": "processes over UDP MAVLink 2 (lockstep)"}
     if args.json:
@@ -113,4 +135,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default=None, help="directory for trajectories, summaries and logs (default: temp)")
     p.add_argument("--duration", type=float, default=RUN_S, help="simulated seconds per run (default 20)")
     add_pair_flags(p)
+    from gcs import viewer
+    viewer.add_flags(p)
     p.set_defaults(func=_run)

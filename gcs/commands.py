@@ -133,25 +133,34 @@ def _need(args: argparse.Namespace, n: int) -> None:
 
 
 def _watch(args: argparse.Namespace) -> int:
-    rr = None
-    if args.rerun:
-        import rerun as rr
-        rr.init("quadarm watch", spawn=True)
-    with _connect(args) as v:
-        end = math.inf if args.seconds is None else time.monotonic() + args.seconds
-        next_print = 0.0
-        while time.monotonic() < end:
-            for m in v.poll(0.1):
-                if m.get_type() == "STATUSTEXT":
-                    print(f"\n[{hil_text(m.text)}]")
-                if rr is not None and m.get_type() == "ATTITUDE":
-                    rr.set_time("sim", duration=m.time_boot_ms * 1e-3)
-                    for k in ("roll", "pitch", "yaw"):
-                        rr.log(f"attitude/{k}_deg", rr.Scalars(math.degrees(getattr(m, k))))
-            if time.monotonic() >= next_print:
-                print("\r" + _line(v), end="", flush=True)
-                next_print = time.monotonic() + 0.2
-        print()
+    from gcs import viewer
+    if args.rerun and not (args.rrd or args.connect or args.web):
+        args.viewer = True                   # --rerun alone: the native viewer
+    vs = viewer.start(args)
+    if vs.web_url:
+        print(f"web viewer at {vs.web_url}")
+    rec = vs.recorder()                      # this process writes the whole --rrd file itself
+    tel = rec.telemetry() if rec is not None else None
+    try:
+        with _connect(args) as v:
+            end = math.inf if args.seconds is None else time.monotonic() + args.seconds
+            next_print = 0.0
+            while time.monotonic() < end:
+                for m in v.poll(0.1):
+                    if m.get_type() == "STATUSTEXT":
+                        print(f"\n[{hil_text(m.text)}]")
+                    if tel is not None:
+                        tel.log_message(m)
+                if time.monotonic() >= next_print:
+                    print("\r" + _line(v), end="", flush=True)
+                    next_print = time.monotonic() + 0.2
+            print()
+    finally:
+        if rec is not None:
+            rec.close()
+        vs.stop_servers()
+    if vs.rrd is not None:
+        print(f"recording: {vs.rrd}")
     return 0
 
 
@@ -208,8 +217,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("args", nargs="*")
     p.set_defaults(func=_param)
     p = sub.add_parser("watch", help="live telemetry in the terminal (and the rerun viewer with --rerun)")
-    p.add_argument("--rerun", action="store_true", help="also show it in the rerun viewer")
+    p.add_argument("--rerun", action="store_true", help="also stream it into rerun: the native viewer unless "
+                   "--connect/--rrd/--web say where (use the run's --recording-id to join a `gcs sitl` recording)")
     p.add_argument("--seconds", type=float, default=None, help="stop after this many seconds")
+    from gcs import viewer
+    viewer.add_flags(p)
     p.set_defaults(func=_watch)
     for name in ("send-attitude", "send-joints", "arm", "disarm", "mode", "grab", "release", "param", "watch"):
         add_connection_flags(sub.choices[name])

@@ -13,7 +13,7 @@ from pymavlink.dialects.v20 import common as mav
 
 from gcs.cli import UserError
 from gcs.client import Vehicle, quat_ned, result_name
-from gcs.sitl import Pair, Ports, add_pair_flags
+from gcs.sitl import Pair, Ports, add_pair_flags, finish_recording, tlog_args
 from plant import hil
 
 #: (sim time s, what a user does, roll pitch yaw deg or None, joints deg or None, gripper or None)
@@ -30,8 +30,11 @@ PROFILE: tuple[tuple[float, str, tuple[float, float, float] | None, tuple[float,
 )
 
 
-def fly_profile(v: Vehicle, quiet: bool = False) -> list[dict[str, float]]:
-    """Send the profile's commands at their simulated times; returns per-segment RMS of the tracking errors."""
+def fly_profile(v: Vehicle, quiet: bool = False, tel: object | None = None) -> list[dict[str, float]]:
+    """Send the profile's commands at their simulated times; returns per-segment RMS of the tracking errors.
+
+    tel: a `plant.rrlog.TelemetryLogger` that every message heard is also logged to (the `mav` panel lines).
+    """
     segs: list[dict[str, float]] = []
     cur: dict[str, list] = {"att": [], "q": []}
     att_target = np.zeros(3)
@@ -43,6 +46,8 @@ def fly_profile(v: Vehicle, quiet: bool = False) -> list[dict[str, float]]:
         return -1.0 if a is None else a.time_boot_ms * 1e-3
 
     def sample(m: object) -> None:
+        if tel is not None:
+            tel.log_message(m)
         k = m.get_type()
         if k == "ATTITUDE":
             e = np.degrees([m.roll, m.pitch, m.yaw]) - att_target
@@ -90,21 +95,30 @@ def fly_profile(v: Vehicle, quiet: bool = False) -> list[dict[str, float]]:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from gcs import viewer
     ports = Ports.of(args)
     logs = Path(tempfile.mkdtemp(prefix="quadarm-demo-"))
-    pair = Pair(ports, args.instance, plant_args=["--speed", args.speed, "--status-s", "0"],
-                fcu_args=["--status-s", "0"], log_dir=logs)
+    vs = viewer.start(args)
+    pair = Pair(ports, args.instance, plant_args=["--speed", args.speed, "--status-s", "0", *vs.child_args("plant")],
+                fcu_args=["--status-s", "0", *vs.child_args("fcu"), *tlog_args(args)], log_dir=logs)
     print(f"quadarm demo: starting plant + fcu (speed {args.speed}; logs in {logs})")
+    if vs.web_url:
+        print(f"  web viewer at {vs.web_url}")
+    rec = vs.recorder("gcs")
+    tel = rec.telemetry() if rec is not None else None
     t0 = time.monotonic()
-    pair.start()
     try:
+        pair.start()
         with Vehicle("127.0.0.1", ports.api, hil.system_id(args.instance)) as v:
             print(f"  vehicle {v.sysid} up on udp 127.0.0.1:{ports.api}; flying the ~30 s profile "
                   "(QGroundControl on UDP 14550 sees it live)")
-            segs = fly_profile(v)
+            segs = fly_profile(v, tel=tel)
             a = v.last.get("GLOBAL_POSITION_INT")
     finally:
         codes = pair.stop()
+        finish_recording(vs, rec, "  demo")
+        if args.tlog:
+            print(f"  demo: tlog: {args.tlog}")
     print("\n  segment                              attitude RMS   joint RMS   (deg, against the target in force)")
     for s in segs:
         print(f"  {s['from_s']:4.0f}-{s['to_s']:<4.0f} {s['what']:<30s} {s['att_rms_deg']:9.2f}   "
@@ -123,4 +137,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "payload grab and release by sending MAVLink commands, and prints an RMS summary.")
     add_pair_flags(p)
     p.add_argument("--speed", default="1", help="plant speed: 1 (real time, default), N or max")
+    p.add_argument("--tlog", metavar="FILE", help="the fcu records all its MAVLink traffic to this .tlog")
+    from gcs import viewer
+    viewer.add_flags(p, rrd_default="quadarm-demo.rrd")
     p.set_defaults(func=_run)

@@ -24,6 +24,7 @@ from fcu import params as fparams
 from fcu import scenarios as fscen
 from gcs import sim
 from gcs.cli import UserError
+from plant.state import Layout
 
 BAR_WIDTH = 30
 
@@ -85,9 +86,7 @@ def _fly(case: str, controller: str, duration_s: float, params: dict[str, float]
 
 def _figures(case: str, traces: dict[str, str], out: str) -> list[str]:
     """Worker: the Euler-angle and joint-angle figures of one case (command, baseline, adaptive)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from gcs import figstyle
 
     data = {c: np.load(p) for c, p in traces.items()}
     first = next(iter(data.values()))
@@ -97,44 +96,60 @@ def _figures(case: str, traces: dict[str, str], out: str) -> list[str]:
     png_meta = {"Software": f"quadarm {sim.version()}", "Description": json.dumps(info)}
     step = 2
     t = first["time_us"][::step] * 1e-6
-    style = {"baseline": dict(color="tab:blue", ls="-.", lw=1.2), "adaptive": dict(color="tab:orange", lw=1.2)}
     paths: list[str] = []
     fig_dir = Path(out) / "figures"
 
-    fig, axes = plt.subplots(3, 1, figsize=(7.5, 7.0), sharex=True)
-    for i, (ax, lab) in enumerate(zip(axes, ("phi (roll)", "theta (pitch)", "psi (yaw)"), strict=True)):
-        ax.plot(t, np.degrees(first["euler_cmd"][::step, i]), "k--", lw=1.0, label="command")
+    fig, axes = figstyle.figure(3)
+    for i, (ax, lab) in enumerate(zip(axes, ("φ roll", "θ pitch", "ψ yaw"), strict=True)):
+        ax.plot(t, np.degrees(first["euler_cmd"][::step, i]), **figstyle.COMMAND, label="command")
         for c, d in data.items():
-            ax.plot(t, np.degrees(d["euler"][::step, i]), label=c, **style.get(c, {}))
-        ax.set_ylabel(f"{lab} [deg]")
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8, ncol=3)
-    axes[0].set_title(f"Euler angle responses (case {case}; thesis frame)")
-    axes[-1].set_xlabel("time [s]")
-    fig.tight_layout()
-    p = fig_dir / f"case{case}_euler.png"
-    fig.savefig(p, dpi=90, metadata=png_meta)
-    plt.close(fig)
-    paths.append(str(p))
+            ax.plot(t, np.degrees(d["euler"][::step, i]), label=c, **figstyle.controller(c))
+        figstyle.label(ax, lab, "deg")
+    figstyle.finish(fig, axes, f"Euler angle responses (case {case})", frame=figstyle.THESIS_FRAME)
+    paths.append(str(figstyle.save(fig, fig_dir / f"case{case}_euler.png", png_meta)))
 
-    fig, axes = plt.subplots(2, 1, figsize=(7.5, 5.0), sharex=True)
     n_q = first["q_cmd"].shape[1]
-    iq = 13                                         # plant.state.Layout(n).q starts after p, v, quat, w
-    for j, ax in enumerate(axes[:n_q]):
-        ax.plot(t, np.degrees(first["q_cmd"][::step, j]), "k--", lw=1.0, label="command")
+    lay = Layout(n_q)
+    fig, axes = figstyle.figure(n_q)
+    for j, ax in enumerate(axes):
+        ax.plot(t, np.degrees(first["q_cmd"][::step, j]), **figstyle.COMMAND, label="command")
         for c, d in data.items():
-            ax.plot(t, np.degrees(d["x"][::step, iq + j]), label=c, **style.get(c, {}))
-        ax.set_ylabel(f"q{j + 1} [deg]")
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8, ncol=3)
-    axes[0].set_title(f"Joint angle responses (case {case})")
-    axes[-1].set_xlabel("time [s]")
-    fig.tight_layout()
-    p = fig_dir / f"case{case}_joints.png"
-    fig.savefig(p, dpi=90, metadata=png_meta)
-    plt.close(fig)
-    paths.append(str(p))
+            ax.plot(t, np.degrees(d["x"][::step, lay.q][:, j]), label=c, **figstyle.controller(c))
+        figstyle.label(ax, f"q{j + 1}", "deg")
+    figstyle.finish(fig, axes, f"Joint angle responses (case {case})", frame=figstyle.JOINT_NOTE)
+    paths.append(str(figstyle.save(fig, fig_dir / f"case{case}_joints.png", png_meta)))
     return paths
+
+
+def run_recording_path(rrd: Path, name: str) -> Path:
+    """Where run `name` (e.g. case5-adaptive) is recorded: `--rrd DIR` -> DIR/name.rrd, `--rrd X.rrd` -> X-name.rrd."""
+    if rrd.suffix == ".rrd":
+        return rrd.with_name(f"{rrd.stem}-{name}.rrd")
+    return rrd / f"{name}.rrd"
+
+
+def record_runs(vs: object, runs: list[dict]) -> list[Path]:
+    """Log each run's saved traces into rerun (its own recording id; a file each with --rrd); the files."""
+    from gcs import record, viewer
+    from plant import rrlog
+
+    files: list[Path] = []
+    for r in runs:
+        name = f"case{r['case']}-{r['controller']}"
+        path = None
+        if vs.rrd is not None:
+            path = run_recording_path(vs.rrd, name)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            files.append(path)
+        rec = rrlog.open_recorder(f"{vs.recording_id}-{name}", rrd=path, connect=vs.connect,
+                                  blueprint=viewer.blueprint(), on_exit=False)
+        if rec is None:
+            continue
+        try:
+            record.log_trace_file(rec, r["trace"], str(r["case"]))
+        finally:
+            rec.close()
+    return files
 
 
 def _bar(done: int, total: int, t0: float, note: str) -> None:
@@ -280,11 +295,18 @@ def _run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise UserError(f"--jobs must be at least 1, got {args.jobs}")
     out = Path(args.out)
+    from gcs import viewer
+    vs = viewer.start(args)
+    if vs.web_url:
+        print(f"web viewer at {vs.web_url}")
     try:
         doc = reproduce(cases, args.duration, out, params, args.jobs, figures=not args.no_figures,
                         progress=not args.quiet)
+        rrds = record_runs(vs, doc["runs"]) if vs.enabled else []
     except OSError as exc:
         raise UserError(f"cannot write to {out}: {exc}") from None
+    finally:
+        vs.stop_servers()
     if args.json:
         try:
             Path(args.json).write_text(json.dumps(doc, indent=1))
@@ -298,6 +320,8 @@ def _run(args: argparse.Namespace) -> int:
     for n in doc["findings"]:
         print(f"  {n}")
     print(f"wrote {out}/results.json, table.md, traces/, figures/  ({doc['wall_s']:.1f} s wall)")
+    if rrds:
+        print(f"recordings: {len(rrds)} files, e.g. {rrds[0]}  (one per run; `rerun FILE` opens one)")
     return 0
 
 
@@ -315,4 +339,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="worker processes (default: 2 or the CPU count if smaller)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    from gcs import viewer
+    viewer.add_flags(p)
+    for a in p._actions:
+        if a.dest == "rrd":
+            a.help = ("record every run: a directory (DIR/case<N>-<controller>.rrd) or X.rrd "
+                      "(X-case<N>-<controller>.rrd), one recording per run")
     p.set_defaults(func=_run)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -65,6 +66,8 @@ class RunResult:
     counts: dict[str, int] = field(default_factory=dict)   # saturations, projections, fallback, contact
     version: str = ""
     fallback_reason: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int8))  # (K,) latched code
+    Omega_c: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))   # (K, 3) body-rate command (rad/s, body)
+    load: np.ndarray = field(default_factory=lambda: np.zeros(0))           # (K,) control-step time / 2.5 ms (wall)
 
     @property
     def fallback_step(self) -> int | None:
@@ -111,7 +114,7 @@ class RunResult:
         path = Path(path)
         arrays = {k: getattr(self, k) for k in ("time_us", "x", "euler", "euler_cmd", "euler_cmd_filtered",
                                                 "q_cmd", "omega_c", "tau_c", "sigma1", "sigma2", "nn_delta",
-                                                "W_norm", "V_norm")}
+                                                "W_norm", "V_norm", "Omega_c", "load")}
         np.savez_compressed(path, meta=json.dumps({**self.meta(), "metrics": self.metrics()}), **arrays)
         return path
 
@@ -147,6 +150,7 @@ def run(scenario_name: str, controller: str = "baseline", duration_s: float = 20
     OM = np.full((steps, 4), np.nan)
     TC = np.full((steps, n), np.nan)
     D = np.zeros((steps, K.DIAG_SIZE))
+    LD = np.full(steps, np.nan)
     sat_plant = contact = vel_sat = 0
     for k in range(steps):
         t_us = int(T[k])
@@ -156,7 +160,9 @@ def run(scenario_name: str, controller: str = "baseline", duration_s: float = 20
         vel_sat += m.vel_saturated
         target = fs.target(t_us)
         EC[k] = target.euler                                     # the raw command
+        c0 = time.perf_counter()
         cs, out, diag = ctl.step(cs, gains, m.core(), target, nominal)
+        LD[k] = (time.perf_counter() - c0) / ctl.DT
         wc, tc, grip = hil.decode_controls(hil.encode_controls(out.omega_c, out.tau_c, out.gripper), n)
         res = plant.step(x, wc, tc, t_us, ps.payload_inertia(model, t_us, grip))
         x = res.x
@@ -180,4 +186,4 @@ def run(scenario_name: str, controller: str = "baseline", duration_s: float = 20
                      euler_cmd_filtered=v3(K.D_PHI_C), q_cmd=QC, omega_c=OM, tau_c=TC, sigma1=v3(K.D_SIGMA1),
                      sigma2=v3(K.D_SIGMA2), nn_delta=v3(K.D_NN), W_norm=D[:, K.D_WNORM].copy(),
                      V_norm=D[:, K.D_VNORM].copy(), counts=counts, version=version(),
-                     fallback_reason=D[:, K.D_FB_REASON].astype(np.int8))
+                     fallback_reason=D[:, K.D_FB_REASON].astype(np.int8), Omega_c=v3(K.D_OMEGA_C), load=LD)

@@ -111,10 +111,25 @@ def add_pair_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--api-remote", type=int, default=None, help="API clients' port (default 14540 + N)")
 
 
+def tlog_args(args: argparse.Namespace) -> list[str]:
+    """The fcu's `--tlog FILE` when the command was given one."""
+    return ["--tlog", str(args.tlog)] if getattr(args, "tlog", None) else []
+
+
+def finish_recording(vs: object, rec: object | None, what: str) -> None:
+    """After the children have exited: close our part, merge the parts into the one file, stop a web server."""
+    if rec is not None:
+        rec.close()
+    out = vs.merge_parts()
+    vs.stop_servers()
+    if out is not None:
+        print(f"{what}: recording: {out}  (open it with `rerun {out}`)", flush=True)
+
+
 def _run(args: argparse.Namespace) -> int:
+    from gcs import viewer
     ports = Ports.of(args)
     extra = ["--speed", args.speed] + (["--on-ground"] if args.on_ground else [])
-    pair = Pair(ports, args.instance, plant_args=extra, fcu_args=["--on-ground"] if args.on_ground else [])
     stop = {"now": False}
 
     def _stop(signum: int, frame: object) -> None:
@@ -122,17 +137,40 @@ def _run(args: argparse.Namespace) -> int:
 
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, _stop)
-    pair.start()
-    print(f"gcs sitl: vehicle {1 + args.instance} up — QGroundControl: UDP {ports.gcs_remote} (automatic); "
-          f"MAVProxy: mavproxy.py --master=udpout:127.0.0.1:{ports.gcs}; MAVSDK / gcs: udpin 127.0.0.1:"
-          f"{ports.api_remote} or udpout 127.0.0.1:{ports.api}. Ctrl-C stops both.", flush=True)
-    while not stop["now"]:
-        time.sleep(0.1)
-        for name, pr in pair.procs.items():
-            if pr.poll() is not None:
-                print(f"gcs sitl: {name} exited (code {pr.returncode}); stopping", file=sys.stderr)
-                stop["now"] = True
-    codes = pair.stop()
+    vs = viewer.start(args)
+    pair = Pair(ports, args.instance, plant_args=extra + vs.child_args("plant"),
+                fcu_args=(["--on-ground"] if args.on_ground else []) + vs.child_args("fcu") + tlog_args(args))
+    rec = vs.recorder("gcs")            # the blueprint, and the telemetry lines of the panels
+    tel = rec.telemetry() if rec is not None else None
+    v = None
+    codes: dict[str, int | None] = {}
+    try:
+        pair.start()
+        if vs.web_url:
+            print(f"gcs sitl: web viewer at {vs.web_url}", flush=True)
+        if vs.enabled:
+            print(f"gcs sitl: rerun recording id {vs.recording_id} (`gcs watch --rerun --recording-id "
+                  f"{vs.recording_id}` joins it)", flush=True)
+        print(f"gcs sitl: vehicle {1 + args.instance} up — QGroundControl: UDP {ports.gcs_remote} (automatic); "
+              f"MAVProxy: mavproxy.py --master=udpout:127.0.0.1:{ports.gcs}; MAVSDK / gcs: udpin 127.0.0.1:"
+              f"{ports.api_remote} or udpout 127.0.0.1:{ports.api}. Ctrl-C stops both.", flush=True)
+        if tel is not None:
+            from gcs.client import Vehicle
+            v = Vehicle("127.0.0.1", ports.api, 1 + args.instance, on_message=tel.log_message)
+        while not stop["now"]:
+            if v is not None:
+                v.poll(0.1)
+            else:
+                time.sleep(0.1)
+            for name, pr in pair.procs.items():
+                if pr.poll() is not None:
+                    print(f"gcs sitl: {name} exited (code {pr.returncode}); stopping", file=sys.stderr)
+                    stop["now"] = True
+    finally:
+        if v is not None:
+            v.close()
+        codes = pair.stop()
+        finish_recording(vs, rec, "gcs sitl")
     print(f"gcs sitl: stopped (exit codes {codes})")
     return 0 if all(c == 0 for c in codes.values()) else 1
 
@@ -143,4 +181,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_pair_flags(p)
     p.add_argument("--speed", default="1", help="1 (real time, default), N or max")
     p.add_argument("--on-ground", action="store_true", help="start disarmed on the ground")
+    p.add_argument("--tlog", metavar="FILE", help="the fcu records all its MAVLink traffic to this .tlog")
+    from gcs import viewer
+    viewer.add_flags(p)
     p.set_defaults(func=_run)
