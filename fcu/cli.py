@@ -10,9 +10,10 @@ import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink2
 
 from fcu import controller as ctl
-from fcu import scenarios
+from fcu import scenarios, signing
 from fcu.ground import Ground, Out, Telemetry
 from fcu.params import gains_from_params
 from fcu.tlog import TlogWriter
@@ -21,9 +22,11 @@ from plant.cli import SPIN_S, Stop
 from plant.frames import euler_from_quat
 from plant.link import Address, Link, PortInUse
 from plant.model import default_model
+from plant.watchdog import PeerWatch, Step, classify
 
 HIL_PORT, GCS_PORT, GCS_REMOTE, API_PORT, API_REMOTE = 4560, 18570, 14550, 14580, 14540
 GROUND_POLL_S = 0.005            # wall: how often the ground links are drained while the HIL link is busy
+GROUND_BURST = 64                # datagrams read per ground link per poll (a flood cannot starve the HIL link)
 
 
 @dataclass
@@ -44,6 +47,10 @@ class GroundLink:
     def __init__(self, link: Link, remote: Address | None, name: str) -> None:
         self.link, self.remote, self.name = link, remote, name
         self.peers: dict[Address, float] = {}
+
+    def prune(self, now: float, peer_t: float) -> None:
+        """Forget peers silent for longer than peer_t."""
+        self.peers = {a: seen for a, seen in self.peers.items() if now - seen <= peer_t}
 
     def targets(self, now: float, peer_t: float) -> list[Address]:
         t = [a for a, seen in self.peers.items() if now - seen <= peer_t]
@@ -79,6 +86,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stall-ms", type=float, default=500.0, help="stall timeout, wall ms (default 500)")
     p.add_argument("--status-s", type=float, default=5.0, help="status line period, wall s (0: never)")
     p.add_argument("--summary", default=None, help="write the exit summary as JSON to this file")
+    p.add_argument("--signing-key", default=None, metavar="KEY",
+                   help="MAVLink 2 signing on both ground links: a key file (32 bytes or 64 hex digits) or a "
+                   "passphrase (SHA-256, as MAVProxy); unsigned frames other than HEARTBEAT, RADIO_STATUS, "
+                   "ADSB_VEHICLE, COLLISION are refused")
     p.add_argument("--tlog", default=None, metavar="FILE",
                    help="record every MAVLink frame the fcu receives and sends, on every link, to this .tlog")
     rrlog.add_flags(p)
@@ -101,6 +112,12 @@ class FcuProcess:
         self.plant_addr = _addr(args.plant) if args.plant else ("127.0.0.1", HIL_PORT + n)
         self.ground = Ground(sysid=self.sysid, n_links=self.model.n_links, armed=not args.on_ground)
         self.scenario = None
+        key = None
+        if args.signing_key:
+            try:
+                key = signing.load_key(args.signing_key)
+            except ValueError as exc:
+                raise SystemExit(f"fcu: --signing-key: {exc}") from None
         if args.params:
             try:
                 self.ground.params.load(args.params)
@@ -133,6 +150,10 @@ class FcuProcess:
             raise
         self.glinks = [GroundLink(g, ("127.0.0.1", args.gcs_remote) if args.gcs_remote else None, "ground"),
                        GroundLink(a, ("127.0.0.1", ar) if ar else None, "api")]
+        self.signed = key is not None
+        for i, gl in enumerate(self.glinks):
+            if key is not None:
+                signing.enable(gl.link.mav, key, link_id=i)
         self.stats = HilStats()
         self.stop = Stop()
         self.tlog = TlogWriter(args.tlog) if args.tlog else None
@@ -142,8 +163,8 @@ class FcuProcess:
         self.rr = rrlog.recorder_from_args(args)         # after Stop: its SIGTERM/SIGINT handlers stay
         self.ctl_log = self.rr.control(self.model.n_links) if self.rr else None
         self.paired: Address | None = None
-        self.last_hil = -math.inf
-        self.stalled = False
+        self.watch = PeerWatch(args.stall_ms * 1e-3)
+        self._wrong_peer_said = False
         self.pending: dict[int, dict[str, object]] = {}
         self.last_t: int | None = None
         self.last_answer = b""
@@ -153,20 +174,42 @@ class FcuProcess:
     def log(self, text: str) -> None:
         print(f"fcu: {text}", flush=True)
 
+    @property
+    def stalled(self) -> bool:
+        """The paired plant has been silent for the stall timeout."""
+        return self.watch.stalled
+
+    def _announce(self, text: str, severity: int, now: float) -> None:
+        """A STATUSTEXT on every ground link and an immediate heartbeat (its system_status may have changed)."""
+        self._dispatch(self.ground.statustext(text, severity, now), self.glinks[0], now)
+        self.heartbeat(now)
+
     # -- HIL --
 
     def _on_hil(self, frames: list, addr: Address, now: float) -> None:
+        ours = [m for m in frames if m.get_srcSystem() == self.sysid and m.get_srcComponent() == hil.COMP_PLANT]
+        if len(ours) != len(frames):
+            self.stats.rejected += len(frames) - len(ours)
+            if not self._wrong_peer_said:
+                self._wrong_peer_said = True
+                m = next(m for m in frames if m not in ours)
+                self.log(f"HIL frames from system {m.get_srcSystem()} component {m.get_srcComponent()} at udp "
+                         f"{addr[0]}:{addr[1]} refused: the plant is system {self.sysid} component "
+                         f"{hil.COMP_PLANT} (same --instance on both)")
+        if not ours:
+            return
         if self.paired is None or (self.stalled and addr != self.paired):
             self.paired = addr
             self.log(f"paired with plant at udp {addr[0]}:{addr[1]}")
         elif addr != self.paired:
-            self.stats.rejected += len(frames)
+            self.stats.rejected += len(ours)
             return
-        self.last_hil = now
-        if self.stalled:
-            self.stalled = False
-            self.log("plant streaming again")
-        for m in frames:
+        silence = now - self.watch.last_heard
+        stall_s = self.watch.heard(now)
+        if stall_s is not None:
+            self.ground.hil_lost = False
+            self._announce(f"plant back after {stall_s:.2f} s", mavlink2.MAV_SEVERITY_NOTICE, now)
+        for m in ours:
             kind = m.get_type()
             if kind not in hil.FRAME_TYPES:
                 continue
@@ -177,26 +220,28 @@ class FcuProcess:
             slot[kind] = m
             if len(slot) == 3:
                 del self.pending[t]
-                self._on_step(t, slot, now)
+                self._on_step(t, slot, now, silence)
         if len(self.pending) > 8:
             for t in sorted(self.pending)[:-8]:
                 del self.pending[t]
                 self.stats.rejected += 1
 
-    def _on_step(self, t: int, s: dict[str, object], now: float) -> None:
+    def _on_step(self, t: int, s: dict[str, object], now: float, silence: float) -> None:
         st = self.stats
-        if self.last_t is not None and t == self.last_t:
+        kind = classify(t, self.last_t, silence, self.watch.stall_s)
+        if kind is Step.REPEAT:
             st.repeats += 1
             self.hil.send(self.last_answer, self.paired)
             return
-        if self.last_t is not None and t < self.last_t:
-            if now - self._prev_hil < self.args.stall_ms * 1e-3:
-                st.stale += 1
-                return
+        if kind is Step.STALE:
+            st.stale += 1
+            return
+        if kind is Step.RESTART:
             st.resets += 1
             self.controller.reset()
-            self.log(f"time went back from {self.last_t * 1e-6:.3f} s to {t * 1e-6:.3f} s after a stall: "
-                     "a new plant; controller state reset")
+            self.ground.restart_streams()
+            self._announce(f"new plant, time {self.last_t * 1e-6:.2f}->{t * 1e-6:.2f} s: controller reset",
+                           mavlink2.MAV_SEVERITY_NOTICE, now)
         try:
             meas = hil.decode_measurement(s["HIL_SENSOR"], s["HIL_STATE_QUATERNION"], s["DEBUG_FLOAT_ARRAY"],
                                           self.model.n_links)
@@ -245,15 +290,39 @@ class FcuProcess:
         for x in self.glinks:
             x.send(every, x.targets(now, pt))
 
+    def _on_plant_lost(self, now: float, silence: float) -> None:
+        """The plant went silent: say so (CRITICAL, heartbeat CRITICAL), command safe outputs, level hold.
+
+        Safe outputs: rotors at hover speed, no joint torque, reported at once in ACTUATOR_OUTPUT_STATUS. The
+        answer stored for the last step stays (a plant that comes back re-sends that step and must get the same
+        answer: determinism); a new plant resets the controller (classify: RESTART).
+        """
+        self.stats.stalls += 1
+        g = self.ground
+        g.hil_lost = True
+        g.level_hold()
+        safe = [self.model.omega_hover] * 4 + [0.0] * self.model.n_links
+        status = mavlink2.MAVLink_actuator_output_status_message(self.t_us, len(safe),
+                                                                 safe + [0.0] * (32 - len(safe)))
+        self._dispatch([Out(status, "all")], self.glinks[0], now)
+        self._announce(f"plant lost ({silence:.2f} s silent): safe outputs", mavlink2.MAV_SEVERITY_CRITICAL, now)
+
     def poll_ground(self, now: float) -> None:
         for gl in self.glinks:
-            while True:
+            for _ in range(GROUND_BURST):
                 frames, addr = gl.link.recv(0.0)
                 if addr is None:
                     break
-                gl.peers[addr] = now
+                if frames:                       # only a sender of something we accept becomes a peer
+                    gl.peers[addr] = now
                 for m in frames:
-                    self._dispatch(self.ground.handle(m, now, self.t_us), gl, now)
+                    try:
+                        outs = self.ground.handle(m, now, self.t_us)
+                    except Exception as exc:     # a contract bug must not take the vehicle down: count, say
+                        self.ground.counters.errors += 1
+                        self.log(f"ground message {m.get_type()} raised {exc!r}")
+                        continue
+                    self._dispatch(outs, gl, now)
         self._dispatch(self.ground.tick(now), self.glinks[0], now)
         for e in self.ground.events:
             self.log(e)
@@ -263,6 +332,8 @@ class FcuProcess:
         hb = self.ground.heartbeat()
         pt = self.ground.params.values["GND_PEER_T"]
         for gl in self.glinks:
+            signing.refresh_timestamp(gl.link.mav)
+            gl.prune(now, pt)
             gl.send([hb], gl.targets(now, pt))
         if self.paired is None or self.stalled:
             self.hil.send(hil.pack(self.hil.mav, hb), self.plant_addr)
@@ -273,31 +344,27 @@ class FcuProcess:
                 f"rejected={st.rejected + self.hil.counters.bad_frames}  mode={self.ground.main_mode}  "
                 f"armed={int(self.ground.armed)}  refused cmd/target/param={c.refused_commands}/"
                 f"{c.refused_targets}/{c.refused_params + c.unknown_params}  other_system={c.other_system}  "
-                f"load={self.load:.2f}" + ("  STALLED" if self.stalled else ""))
+                f"load={self.load:.2f}  bad ground frames={sum(gl.link.counters.bad_frames for gl in self.glinks)}"
+                + ("  STALLED" if self.stalled else ""))
 
     def run(self) -> int:
         a = [gl.link.address for gl in self.glinks]
         self.log(f"system {self.sysid}: ground tools on udp {a[0][0]}:{a[0][1]}, API on udp {a[1][0]}:{a[1][1]}; "
                  f"plant at udp {self.plant_addr[0]}:{self.plant_addr[1]}")
-        stall = self.args.stall_ms * 1e-3
         status_s = self.args.status_s
         t0 = time.monotonic()
         next_hb = t0
         next_poll = t0
         next_status = t0 + status_s if status_s > 0 else math.inf
-        self._prev_hil = -math.inf
         spin = 0.0
         while not self.stop.requested:
             frames, addr = self.hil.recv(0.01, spin)
             now = time.monotonic()
             if addr is not None:
-                spin = SPIN_S if now - self.last_hil < 0.001 else 0.0
-                self._prev_hil = self.last_hil
+                spin = SPIN_S if now - self.watch.last_heard < 0.001 else 0.0
                 self._on_hil(frames, addr, now)
-            elif self.paired is not None and not self.stalled and now - self.last_hil > stall:
-                self.stalled = True
-                self.stats.stalls += 1
-                self.log(f"plant silent for {now - self.last_hil:.2f} s: stalled")
+            elif self.paired is not None and (silence := self.watch.check(now)) is not None:
+                self._on_plant_lost(now, silence)
             if now >= next_poll:
                 self.poll_ground(now)
                 next_poll = now + GROUND_POLL_S
@@ -314,7 +381,11 @@ class FcuProcess:
     def finish(self, wall: float) -> int:
         summary = {"process": "fcu", "system": self.sysid, "sim_time_s": self.t_us * 1e-6, "wall_s": wall,
                    **asdict(self.stats), "bad_frames": self.hil.counters.bad_frames,
-                   "ground": asdict(self.ground.counters)}
+                   "ground": asdict(self.ground.counters), "hil_link": asdict(self.hil.counters),
+                   "signed": self.signed,
+                   "ground_links": {gl.name: {**asdict(gl.link.counters),
+                                              "signing": asdict(signing.counters(gl.link.mav))}
+                                    for gl in self.glinks}}
         self.log("summary: " + self.status() + f"  wall={wall:.2f} s")
         if self.args.summary:
             with open(self.args.summary, "w") as f:

@@ -182,6 +182,8 @@ class Counters:
     other_system: int = 0
     setpoints: int = 0
     failsafes: int = 0
+    ignored: int = 0                 # well-formed messages of a type the vehicle does not handle
+    errors: int = 0                  # messages whose handling raised (counted by the shell; should stay 0)
 
 
 @dataclass
@@ -210,6 +212,7 @@ class Ground:
     gripper: bool = False
     last_setpoint: float = -math.inf       # wall time of the last accepted SET_ATTITUDE_TARGET
     in_flight: bool = True
+    hil_lost: bool = False                 # the plant is silent (stall): heartbeat system_status CRITICAL
     rates: dict[int, float] = field(default_factory=lambda: dict(DEFAULT_RATES))
     _next_due: dict[int, int] = field(default_factory=dict)
     _said: dict[str, float] = field(default_factory=dict)
@@ -229,7 +232,8 @@ class Ground:
     def heartbeat(self) -> mav.MAVLink_message:
         """HEARTBEAT: quadrotor, autopilot GENERIC, PX4-layout custom_mode."""
         base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mav.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
-        status = mav.MAV_STATE_ACTIVE if self.armed else mav.MAV_STATE_STANDBY
+        status = mav.MAV_STATE_CRITICAL if self.hil_lost else mav.MAV_STATE_ACTIVE if self.armed \
+            else mav.MAV_STATE_STANDBY
         return mav.MAVLink_heartbeat_message(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_GENERIC, base,
                                              self.custom_mode(), status, 3)
 
@@ -259,6 +263,7 @@ class Ground:
         kind = msg.get_type()
         h = _HANDLERS.get(kind)
         if h is None:
+            self.counters.ignored += 1
             return []
         if kind not in ("HEARTBEAT", "TIMESYNC") and not self._for_us(msg):
             return []
@@ -501,6 +506,10 @@ class Ground:
     # -- streams on simulated time --
 
     _last_tel: Telemetry | None = None
+
+    def restart_streams(self) -> None:
+        """Streams due again from the next step (a new plant started its simulated time again at 0)."""
+        self._next_due.clear()
 
     def streams(self, tel: Telemetry) -> list[mav.MAVLink_message]:
         """The stream messages due at tel.time_us (each stream at its rate, on simulated time)."""

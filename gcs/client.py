@@ -8,6 +8,7 @@ from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mav
 
+from fcu import signing
 from gcs.cli import UserError
 from plant import hil
 from plant.link import Address, Link
@@ -22,10 +23,12 @@ class Vehicle:
     """A connection to one fcu's API port: `udpout` style (we bind any free port and send to the fcu)."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = API_PORT, sysid: int = 1, timeout: float = PRESENCE_S,
-                 on_message: Callable[[object], None] | None = None) -> None:
+                 on_message: Callable[[object], None] | None = None, signing_key: bytes | None = None) -> None:
         self.addr: Address = (host, port)
         self.sysid = sysid
         self.link = Link(("127.0.0.1", 0), hil.GCS_SYSTEM, hil.GCS_COMPONENT, "gcs client")
+        if signing_key is not None:                 # sign what we send; check what the fcu sends
+            signing.enable(self.link.mav, signing_key, link_id=0)
         self.on_message = on_message
         self.last: dict[str, object] = {}
         self.statustexts: list[str] = []
@@ -45,6 +48,7 @@ class Vehicle:
         self.link.send(hil.pack(self.link.mav, msg), self.addr)
 
     def heartbeat(self) -> None:
+        signing.refresh_timestamp(self.link.mav)
         self.send(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0,
                                                 mav.MAV_STATE_ACTIVE, 3))
         self._hb = time.monotonic()
@@ -137,6 +141,23 @@ class Vehicle:
         if count is None or len(got) < count:
             raise UserError(f"parameter list incomplete: {len(got)} of {count}")
         return [(i, *got[i]) for i in range(count)]
+
+
+def signing_key(value: str | None) -> bytes | None:
+    """The 32-byte key of `--signing-key` (a key file or a passphrase), None without one; UserError if unusable."""
+    if not value:
+        return None
+    try:
+        return signing.load_key(value)
+    except ValueError as exc:
+        raise UserError(f"--signing-key: {exc}") from None
+
+
+def add_signing_flag(p: object) -> None:
+    """`--signing-key KEY` on a command that talks to (or starts) an fcu."""
+    p.add_argument("--signing-key", default=None, metavar="KEY",
+                   help="MAVLink 2 signing: a key file (32 bytes or 64 hex digits) or a passphrase (as MAVProxy); "
+                   "the fcu must have the same key")
 
 
 def _text(s: str | bytes) -> str:

@@ -10,13 +10,14 @@ from pymavlink.dialects.v20 import common as mav
 
 from fcu.ground import FORCE_DISARM, MAIN_OFFBOARD, MAIN_STABILIZED, mode_of
 from gcs.cli import UserError
-from gcs.client import API_PORT, Vehicle, quat_ned, result_name
+from gcs.client import API_PORT, Vehicle, add_signing_flag, quat_ned, result_name, signing_key
 from plant import hil
 
 
 def _connect(args: argparse.Namespace) -> Vehicle:
     port = API_PORT + args.instance if args.port is None else args.port
-    return Vehicle(args.host, port, hil.system_id(args.instance), args.timeout)
+    return Vehicle(args.host, port, hil.system_id(args.instance), args.timeout,
+                   signing_key=signing_key(getattr(args, "signing_key", None)))
 
 
 def _ack(v: Vehicle, what: str, result: int) -> int:
@@ -188,6 +189,7 @@ def add_connection_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port", type=int, default=None, help="the fcu's API port (default 14580 + instance)")
     p.add_argument("--instance", type=int, default=0, help="vehicle instance N (port 14580+N, system 1+N)")
     p.add_argument("--timeout", type=float, default=3.0, help="seconds to wait for the vehicle (default 3)")
+    add_signing_flag(p)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

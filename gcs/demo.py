@@ -12,8 +12,8 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from gcs.cli import UserError
-from gcs.client import Vehicle, quat_ned, result_name
-from gcs.sitl import Pair, Ports, add_pair_flags, finish_recording, tlog_args
+from gcs.client import Vehicle, add_signing_flag, quat_ned, result_name, signing_key
+from gcs.sitl import Pair, Ports, add_pair_flags, finish_recording, signing_args, tlog_args
 from plant import hil
 
 #: (sim time s, what a user does, roll pitch yaw deg or None, joints deg or None, gripper or None)
@@ -100,7 +100,8 @@ def _run(args: argparse.Namespace) -> int:
     logs = Path(tempfile.mkdtemp(prefix="quadarm-demo-"))
     vs = viewer.start(args)
     pair = Pair(ports, args.instance, plant_args=["--speed", args.speed, "--status-s", "0", *vs.child_args("plant")],
-                fcu_args=["--status-s", "0", *vs.child_args("fcu"), *tlog_args(args)], log_dir=logs)
+                fcu_args=["--status-s", "0", *vs.child_args("fcu"), *tlog_args(args),
+                          *signing_args(args)], log_dir=logs)
     print(f"quadarm demo: starting plant + fcu (speed {args.speed}; logs in {logs})")
     if vs.web_url:
         print(f"  web viewer at {vs.web_url}")
@@ -109,7 +110,8 @@ def _run(args: argparse.Namespace) -> int:
     t0 = time.monotonic()
     try:
         pair.start()
-        with Vehicle("127.0.0.1", ports.api, hil.system_id(args.instance)) as v:
+        with Vehicle("127.0.0.1", ports.api, hil.system_id(args.instance),
+                     signing_key=signing_key(args.signing_key)) as v:
             print(f"  vehicle {v.sysid} up on udp 127.0.0.1:{ports.api}; flying the ~30 s profile "
                   "(QGroundControl on UDP 14550 sees it live)")
             segs = fly_profile(v, tel=tel)
@@ -138,6 +140,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_pair_flags(p)
     p.add_argument("--speed", default="1", help="plant speed: 1 (real time, default), N or max")
     p.add_argument("--tlog", metavar="FILE", help="the fcu records all its MAVLink traffic to this .tlog")
+    add_signing_flag(p)
     from gcs import viewer
     viewer.add_flags(p, rrd_default="quadarm-demo.rrd")
     p.set_defaults(func=_run)

@@ -111,6 +111,13 @@ def add_pair_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--api-remote", type=int, default=None, help="API clients' port (default 14540 + N)")
 
 
+def signing_args(args: argparse.Namespace) -> list[str]:
+    """The fcu's `--signing-key KEY` when the command was given one (checked here first: a clear error)."""
+    from gcs.client import signing_key
+    signing_key(getattr(args, "signing_key", None))
+    return ["--signing-key", args.signing_key] if getattr(args, "signing_key", None) else []
+
+
 def tlog_args(args: argparse.Namespace) -> list[str]:
     """The fcu's `--tlog FILE` when the command was given one."""
     return ["--tlog", str(args.tlog)] if getattr(args, "tlog", None) else []
@@ -139,7 +146,8 @@ def _run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGINT, _stop)
     vs = viewer.start(args)
     pair = Pair(ports, args.instance, plant_args=extra + vs.child_args("plant"),
-                fcu_args=(["--on-ground"] if args.on_ground else []) + vs.child_args("fcu") + tlog_args(args))
+                fcu_args=(["--on-ground"] if args.on_ground else []) + vs.child_args("fcu") + tlog_args(args)
+                + signing_args(args))
     rec = vs.recorder("gcs")            # the blueprint, and the telemetry lines of the panels
     tel = rec.telemetry() if rec is not None else None
     v = None
@@ -155,8 +163,9 @@ def _run(args: argparse.Namespace) -> int:
               f"MAVProxy: mavproxy.py --master=udpout:127.0.0.1:{ports.gcs}; MAVSDK / gcs: udpin 127.0.0.1:"
               f"{ports.api_remote} or udpout 127.0.0.1:{ports.api}. Ctrl-C stops both.", flush=True)
         if tel is not None:
-            from gcs.client import Vehicle
-            v = Vehicle("127.0.0.1", ports.api, 1 + args.instance, on_message=tel.log_message)
+            from gcs.client import Vehicle, signing_key
+            v = Vehicle("127.0.0.1", ports.api, 1 + args.instance, on_message=tel.log_message,
+                        signing_key=signing_key(args.signing_key))
         while not stop["now"]:
             if v is not None:
                 v.poll(0.1)
@@ -182,6 +191,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--speed", default="1", help="1 (real time, default), N or max")
     p.add_argument("--on-ground", action="store_true", help="start disarmed on the ground")
     p.add_argument("--tlog", metavar="FILE", help="the fcu records all its MAVLink traffic to this .tlog")
+    from gcs.client import add_signing_flag
+    add_signing_flag(p)
     from gcs import viewer
     viewer.add_flags(p)
     p.set_defaults(func=_run)

@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from plant import hil, rrlog, scenarios
+from plant import dynamics, hil, rrlog, scenarios
 from plant.link import Address, Link, PortInUse
 from plant.lockstep import PlantCore
 from plant.model import default_model
@@ -126,6 +126,8 @@ class PlantProcess:
             self.writer = TrajectoryWriter(args.trajectory, model.n_links)
         self.stop = Stop()
         self.t_warm: float | None = None
+        self.exit_code = 0                  # 3: the physics diverged (reported, not a traceback)
+        self.t_start = time.monotonic()
         self.rr = rrlog.recorder_from_args(args)         # after Stop: its SIGTERM/SIGINT handlers stay
         self.truth = self.rr.truth(model) if self.rr else None
 
@@ -136,10 +138,17 @@ class PlantProcess:
         """Pair with an fcu whose HEARTBEAT (component 1) is among frames; True if paired now."""
         for m in frames:
             if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == hil.COMP_FCU:
+                if m.get_srcSystem() != self.sysid:
+                    self.log(f"heartbeat of fcu system {m.get_srcSystem()} at udp {addr[0]}:{addr[1]} ignored: "
+                             f"this plant is system {self.sysid} (same --instance on both)")
+                    continue
+                again = self.stats.pairings > 0
                 self.peer, self.peer_sys, self.last_heard = addr, m.get_srcSystem(), now
                 self.stats.pairings += 1
                 self.stalled = False
-                self.log(f"paired with fcu system {self.peer_sys} at udp {addr[0]}:{addr[1]}")
+                self.log(("paired with a new fcu" if again else "paired with fcu") + f" system {self.peer_sys} at "
+                         f"udp {addr[0]}:{addr[1]}" + (f", going on at t={self.core.t_us * 1e-6:.4f} s"
+                                                       if again else ""))
                 return True
         return False
 
@@ -169,7 +178,9 @@ class PlantProcess:
                 if not self.stalled and now - self.last_heard > stall:
                     self.stalled = True
                     st.stalls += 1
-                    self.log(f"fcu silent for {now - self.last_heard:.2f} s: stalled at t={t_us * 1e-6:.4f} s")
+                    self.log(f"fcu silent for {now - self.last_heard:.2f} s: stalled at t={t_us * 1e-6:.4f} s, "
+                             "holding the clock")
+                    self.log(self.status(now - self.t_start))
                 link.send(data, self.peer)
                 st.resends += 1
                 sent = now
@@ -184,11 +195,17 @@ class PlantProcess:
                 else:
                     st.rejected += len(frames) or 1
                 continue
-            self.last_heard = now
+            ours = [m for m in frames if m.get_srcSystem() == self.peer_sys and m.get_srcComponent() == hil.COMP_FCU]
+            if len(ours) != len(frames):
+                st.rejected += len(frames) - len(ours)
+            if not ours:
+                continue
             if self.stalled:
                 self.stalled = False
-                self.log("fcu answering again")
-            for m in frames:
+                self.log(f"fcu answering again after {now - self.last_heard:.2f} s")
+                self.log(self.status(now - self.t_start))
+            self.last_heard = now
+            for m in ours:
                 if m.get_type() != "HIL_ACTUATOR_CONTROLS":
                     continue
                 tu, controls, _armed = hil.decode_controls_msg(m)
@@ -218,7 +235,7 @@ class PlantProcess:
         end_us = None if self.duration is None else int(round(self.duration * 1e6))
         if not self.wait_for_fcu():
             return self.finish(0.0)
-        t0 = time.monotonic()
+        t0 = self.t_start = time.monotonic()
         base_us = core.t_us
         next_status = t0 + status_s if status_s > 0 else float("inf")
         while not self.stop.requested and (end_us is None or core.t_us < end_us):
@@ -238,7 +255,12 @@ class PlantProcess:
                 self.writer.append(t_us, core.x, controls)
             was_contact = core.contact
             x_k = core.x                                # advance() rebinds core.x: x_k stays the state at t_k
-            core.advance(controls)
+            try:
+                core.advance(controls)
+            except dynamics.Diverged as exc:
+                self.log(f"CRITICAL at t={t_us * 1e-6:.4f} s: {exc}; stopping (state before the step kept)")
+                self.exit_code = 3
+                break
             if self.truth is not None:
                 delta = core.scenario.delta
                 self.truth.log_step(t_us, x_k, None if delta is None else delta(t_us * 1e-6), core.holding)
@@ -271,7 +293,7 @@ class PlantProcess:
             with open(self.args.summary, "w") as f:
                 json.dump(summary, f, indent=1)
         self.link.close()
-        return 0
+        return self.exit_code
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -15,6 +15,12 @@ Address = tuple[str, int]
 MAX_DATAGRAM = 65535
 
 
+def _accepted(m: object) -> bool:
+    """A decoded frame we take: MAVLink 2 (the contract: a MAVLink 1 frame is refused) of a known message id."""
+    kind = m.get_type()
+    return kind != "BAD_DATA" and not kind.startswith("UNKNOWN") and m.get_msgbuf()[:1] == b"\xfd"
+
+
 class PortInUse(OSError):
     """The UDP port a process must bind is taken (the message names it)."""
 
@@ -96,6 +102,10 @@ class Link:
         mav = self.mav
         if self.lean:
             good, bad = hilcodec.parse(mav, data)
+            if any(type(m) is not hilcodec.Fast for m in good):
+                n = len(good)
+                good = [m for m in good if type(m) is hilcodec.Fast or _accepted(m)]
+                bad += n - len(good)
             c.bad_frames += bad
             c.frames_in += len(good)
             return good, addr
@@ -109,10 +119,10 @@ class Link:
             c.bad_frames += 1
         good = []
         for m in msgs:
-            if m.get_type() == "BAD_DATA":
-                c.bad_frames += 1
-            else:
+            if _accepted(m):
                 good.append(m)
+            else:
+                c.bad_frames += 1
         c.frames_in += len(good)
         return good, addr
 
