@@ -143,7 +143,16 @@ def _advance(model: Model, xa: np.ndarray, wc: np.ndarray, tc: np.ndarray, d3: n
     out = np.empty_like(xa)
     contact = kernels.rk4_kernel(model.inertia6, model.link_R0, model.link_p, I_pay, model.rotor,
                                  model.arm_act, model.g, model.gear_h, ground, xa, wc, tc, d3, dt_us * 1e-6, out)
+    if contact < 0:
+        raise Diverged(f"the plant state went non-finite in the RK4 step of {dt_us} µs (|q_dot| up to "
+                       f"{np.max(np.abs(xa[kernels.ARM0:kernels.ARM0 + 2 * model.n_links])):.3g} rad/s, |w_B| up to "
+                       f"{np.max(np.abs(xa[kernels.W_B:kernels.W_B + 3])):.3g} rad/s before it): the vehicle is "
+                       "tumbling beyond what a 400 Hz fixed step can follow")
     return StepResult(out, bool(contact), sat_r, sat_j)
+
+
+class Diverged(ArithmeticError):
+    """The integration step produced a non-finite state (never returned silently)."""
 
 
 class Plant:

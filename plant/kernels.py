@@ -337,7 +337,8 @@ def rk4_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, omega_c, 
     """One fixed RK4 step of dt with commands held (zero-order hold); delta3 = Delta at t, t+dt/2, t+dt.
 
     Renormalises the quaternion. With `ground`, the base cannot pass below gear_h: on contact it stops (no
-    bounce; linear velocity and body rates zeroed) and rests until thrust lifts it. Returns 1 on contact.
+    bounce; linear velocity and body rates zeroed) and rests until thrust lifts it. Returns 1 on contact, 0 in
+    the air, -1 if the new state is not finite (the step diverged).
     """
     m = x.shape[0]
     k1 = np.empty(m)
@@ -360,6 +361,9 @@ def rk4_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, omega_c, 
     nq = math.sqrt(xout[QUAT] ** 2 + xout[QUAT + 1] ** 2 + xout[QUAT + 2] ** 2 + xout[QUAT + 3] ** 2)
     for i in range(4):
         xout[QUAT + i] /= nq
+    for i in range(m):
+        if not math.isfinite(xout[i]):
+            return -1                                              # diverged: the caller raises
     contact = 0
     if ground and xout[P_W + 2] <= gear_h:
         contact = 1

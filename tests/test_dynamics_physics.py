@@ -203,3 +203,13 @@ def test_bad_model_parameters_raise(model: Model) -> None:
         Model.build(mass=3.0)
     with pytest.raises(ValueError, match="payload mass"):
         Payload(-1.0)
+
+
+def test_a_diverging_step_raises_instead_of_returning_nan(model: Model) -> None:
+    # GIVEN a state spinning so fast that one 2.5 ms RK4 step overflows
+    lay = Layout(model.n_links)
+    x = initial_state(model)
+    x[lay.q_dot] = [1e200, -1e200]
+    # THEN the step says so, never returns a non-finite state
+    with pytest.raises(dynamics.Diverged, match="non-finite"):
+        dynamics.step(model, x, np.zeros(4), np.zeros(2), 0)
