@@ -326,3 +326,14 @@ class Controller:
         """One control step; keeps the new state."""
         self.state, out, diag = step(self.state, self.gains, meas, target, self.nominal)
         return out, diag
+
+
+def warm() -> None:
+    """Compile (or load from cache) the control kernel with the argument types the hot path uses."""
+    from fcu.params import defaults, gains_from_params
+    from plant.hil import measure
+    from plant.state import initial_state as plant_initial_state
+
+    ctl = Controller(gains_from_params(defaults()))
+    model = ctl.nominal.model
+    ctl.step(measure(plant_initial_state(model), 0, model.n_links).core(), level_target(model.n_links))

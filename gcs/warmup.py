@@ -7,7 +7,7 @@ import sys
 import time
 
 #: Modules with a `warm()` function; each compiles its own kernels. Listed here so one command warms all.
-WARMABLE = ("plant.dynamics",)
+WARMABLE = ("plant.dynamics", "fcu.controller")
 
 
 def main() -> int:
