@@ -1,7 +1,9 @@
-"""Lockstep throughput: (a) a no-physics echo pair over the same transport code and messages, (b) plant + fcu.
+"""Lockstep throughput: (a) no-physics echo pair, (b) plant + fcu, (c) plant + fcu both logging rerun to files.
 
-Run: `python bench/lockstep.py [--seconds S]`. Prints steps/s of both and ends with `ratio: b/a`.
-Targets (issue 4): (b) >= 4,000 steps/s (10x real time) on a 2-core machine, ratio >= 0.5.
+Run: `python bench/lockstep.py [--seconds S]`. Prints steps/s of each, then `rrd ratio: c/b` (rate with `--rrd`
+on both processes over the rate without), and ends with `ratio: b/a`.
+Targets: (b) >= 4,000 steps/s (10x real time) on a 2-core machine, ratio >= 0.5 (issue 4); rrd ratio >= 0.9
+(issue 5).
 """
 
 from __future__ import annotations
@@ -97,18 +99,23 @@ def run_echo(seconds: float) -> float:
     return json.loads(out.strip().splitlines()[-1])["steps_per_s"]
 
 
-def run_real(seconds: float) -> float:
+def run_real(seconds: float, rrd: bool = False) -> float:
+    """Steady steps/s of plant + fcu at --speed max; rrd: both log rerun to a file each (as `gcs` runs them)."""
     sim_s = seconds * 10.0 + 1.0
     hil_p, gcs_p, api_p, rem_a, rem_g = (free_port() for _ in range(5))
     d = tempfile.mkdtemp(prefix="quadarm-bench-")
     summary = os.path.join(d, "plant.json")
+    log = ["--recording-id", "bench", "--rrd-no-footer"] if rrd else []
     py = sys.executable
     p = subprocess.Popen([py, "-m", "plant.cli", "--port", str(hil_p), "--speed", "max", "--duration",
-                          f"{sim_s:g}", "--summary", summary, "--status-s", "0"], stdout=subprocess.DEVNULL)
+                          f"{sim_s:g}", "--summary", summary, "--status-s", "0",
+                          *(log + ["--rrd", os.path.join(d, "plant.rrd")] if rrd else [])],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL if rrd else None)
     time.sleep(0.3)
     f = subprocess.Popen([py, "-m", "fcu.cli", "--plant", f"127.0.0.1:{hil_p}", "--gcs-port", str(gcs_p),
                           "--api-port", str(api_p), "--api-remote", str(rem_a), "--gcs-remote", str(rem_g),
-                          "--status-s", "0"], stdout=subprocess.DEVNULL)
+                          "--status-s", "0", *(log + ["--rrd", os.path.join(d, "fcu.rrd")] if rrd else [])],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL if rrd else None)
     try:
         p.wait(timeout=300)
     finally:
@@ -123,6 +130,9 @@ def run_real(seconds: float) -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=2.0, help="approximate wall seconds per measurement")
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="(b) and (c) are measured this many times, interleaved; the best of each is printed "
+                         "(a shared machine's other load only ever slows a run down)")
     ap.add_argument("--role", choices=("echo-plant", "echo-fcu"), help=argparse.SUPPRESS)
     ap.add_argument("--port", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--steps", type=int, help=argparse.SUPPRESS)
@@ -135,8 +145,15 @@ def main() -> int:
         return 0
     a = run_echo(args.seconds)
     print(f"(a) echo pair, no physics:          {a:8.0f} steps/s")
-    b = run_real(args.seconds)
+    bs, cs = [], []
+    for _ in range(max(1, args.repeats)):
+        bs.append(run_real(args.seconds))
+        cs.append(run_real(args.seconds, rrd=True))
+    b, c = max(bs), max(cs)
     print(f"(b) plant + fcu at --speed max:     {b:8.0f} steps/s ({b * 0.0025:.1f}x real time; target 4000)")
+    print(f"(c) the same with --rrd on both:    {c:8.0f} steps/s (rerun logging to a file in each process; "
+          f"best of {len(cs)}: {', '.join(f'{v:.0f}' for v in cs)}; without: {', '.join(f'{v:.0f}' for v in bs)})")
+    print(f"rrd ratio: rate_with_rrd / rate_without = {c / b:.2f} (target 0.9)")
     print(f"ratio: {b / a:.2f}")
     return 0
 

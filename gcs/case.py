@@ -12,7 +12,7 @@ import numpy as np
 
 from fcu import scenarios as fscen
 from gcs.cli import UserError
-from gcs.sitl import Pair, Ports, add_pair_flags
+from gcs.sitl import CTRL_C_GRACE_S, Pair, Ports, add_pair_flags
 from plant.frames import euler_from_quat
 from plant.state import Layout
 from plant.trajectory import read_trajectory
@@ -60,6 +60,9 @@ def fly(case: str, controller: str, ports: Ports, instance: int, speed: str, out
     pair.start()
     try:
         code = pair.wait_plant(timeout=max(120.0, 30 * duration_s))
+    except KeyboardInterrupt:
+        pair.stop(grace=CTRL_C_GRACE_S)          # Ctrl-C reached the children too: let them finish their files
+        raise
     except Exception:
         pair.stop()
         raise UserError(f"case {case} {controller}: the plant did not finish") from None

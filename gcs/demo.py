@@ -13,7 +13,7 @@ from pymavlink.dialects.v20 import common as mav
 
 from gcs.cli import UserError
 from gcs.client import Vehicle, add_signing_flag, quat_ned, result_name, signing_key
-from gcs.sitl import Pair, Ports, add_pair_flags, finish_recording, signing_args, tlog_args
+from gcs.sitl import CTRL_C_GRACE_S, Pair, Ports, add_pair_flags, finish_recording, signing_args, tlog_args
 from plant import hil
 
 #: (sim time s, what a user does, roll pitch yaw deg or None, joints deg or None, gripper or None)
@@ -108,6 +108,7 @@ def _run(args: argparse.Namespace) -> int:
     rec = vs.recorder("gcs")
     tel = rec.telemetry() if rec is not None else None
     t0 = time.monotonic()
+    grace = 0.0
     try:
         pair.start()
         with Vehicle("127.0.0.1", ports.api, hil.system_id(args.instance),
@@ -116,8 +117,11 @@ def _run(args: argparse.Namespace) -> int:
                   "(QGroundControl on UDP 14550 sees it live)")
             segs = fly_profile(v, tel=tel)
             a = v.last.get("GLOBAL_POSITION_INT")
+    except KeyboardInterrupt:
+        grace = CTRL_C_GRACE_S                   # Ctrl-C reached the children too: let them finish their files
+        raise
     finally:
-        codes = pair.stop()
+        codes = pair.stop(grace=grace)
         finish_recording(vs, rec, "  demo")
         if args.tlog:
             print(f"  demo: tlog: {args.tlog}")

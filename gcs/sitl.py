@@ -14,6 +14,7 @@ from pathlib import Path
 from gcs.cli import UserError
 
 HIL_PORT, GCS_PORT, API_PORT, API_REMOTE = 4560, 18570, 14580, 14540
+CTRL_C_GRACE_S = 3.0             # wall: after Ctrl-C, how long the children get to finish on their own
 
 
 @dataclass
@@ -81,9 +82,19 @@ class Pair:
     def wait_plant(self, timeout: float | None = None) -> int:
         return self.procs["plant"].wait(timeout)
 
-    def stop(self, timeout: float = 10.0) -> dict[str, int | None]:
-        """SIGTERM each child by PID, wait, SIGKILL if needed; returns the exit codes."""
+    def stop(self, timeout: float = 10.0, grace: float = 0.0) -> dict[str, int | None]:
+        """SIGTERM each child by PID, wait, SIGKILL if needed; returns the exit codes.
+
+        grace: first give children this long to exit by themselves (a terminal's Ctrl-C reached them too: a
+        SIGTERM arriving while Python finalizes would end them with -15 after a clean finish).
+        """
         codes: dict[str, int | None] = {}
+        end = time.monotonic() + grace
+        for pr in self.procs.values():
+            try:
+                pr.wait(max(0.0, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
         for name in ("fcu", "plant"):
             pr = self.procs.get(name)
             if pr is None:
@@ -137,10 +148,11 @@ def _run(args: argparse.Namespace) -> int:
     from gcs import viewer
     ports = Ports.of(args)
     extra = ["--speed", args.speed] + (["--on-ground"] if args.on_ground else [])
-    stop = {"now": False}
+    stop = {"now": False, "sigint": False}
 
     def _stop(signum: int, frame: object) -> None:
         stop["now"] = True
+        stop["sigint"] = stop["sigint"] or signum == signal.SIGINT
 
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, _stop)
@@ -178,7 +190,7 @@ def _run(args: argparse.Namespace) -> int:
     finally:
         if v is not None:
             v.close()
-        codes = pair.stop()
+        codes = pair.stop(grace=CTRL_C_GRACE_S if stop["sigint"] else 0.0)
         finish_recording(vs, rec, "gcs sitl")
     print(f"gcs sitl: stopped (exit codes {codes})")
     return 0 if all(c == 0 for c in codes.values()) else 1

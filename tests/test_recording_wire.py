@@ -1,0 +1,181 @@
+"""Recordings of the real processes: one merged .rrd per run, full-rate truth = the plant's file, kills survived."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rrdread import read_rows, scalars
+from test_tlog import read_tlog
+from wireproc import free_ports
+
+from plant import hil, rrlog
+from plant.dynamics import DT_US
+from plant.model import default_model
+from plant.state import Layout
+from plant.trajectory import header_rows, read_trajectory
+
+BIN = Path(sys.executable).parent
+RERUN = str(BIN / "rerun")
+GCS = [sys.executable, "-m", "gcs.cli"]
+WAIT_S = 120.0                   # the longest a test waits for a process to get somewhere (not a timing check)
+
+
+def port_flags() -> list[str]:
+    hil_p, gcs_p, api_p, ar, gr = free_ports(5)
+    return ["--hil-port", str(hil_p), "--gcs-port", str(gcs_p), "--api-port", str(api_p), "--api-remote", str(ar),
+            "--gcs-remote", str(gr)]
+
+
+@pytest.fixture
+def procs():
+    """Processes a test starts (each the leader of its own group): stopped by PID (and group) in teardown."""
+    started: list[subprocess.Popen] = []
+    yield started
+    for p in started:
+        if p.poll() is None:
+            try:
+                os.killpg(p.pid, signal.SIGTERM)
+                p.wait(20)
+            except (ProcessLookupError, subprocess.TimeoutExpired):
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait(10)
+
+
+def verify(path: Path) -> None:
+    r = subprocess.run([RERUN, "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+
+
+def merge(parts: list[Path], out: Path) -> Path:
+    subprocess.run([RERUN, "rrd", "merge", "--continue-on-error", *map(str, parts), "-o", str(out)], check=True,
+                   capture_output=True, timeout=120)
+    return out
+
+
+def wait_until(cond, what: str, timeout_s: float = WAIT_S) -> None:
+    end = time.monotonic() + timeout_s
+    while not cond():
+        assert time.monotonic() < end, f"gave up waiting for {what}"
+        time.sleep(0.05)
+
+
+def rows_so_far(traj: Path) -> int:
+    """The trajectory file's row count so far (0 while it is being created)."""
+    try:
+        return header_rows(traj)
+    except (OSError, SyntaxError, ValueError, KeyError):
+        return 0
+
+
+def assert_truth_matches(rows: dict, t_us: np.ndarray, x: np.ndarray) -> None:
+    """Every truth series has one row per step of the trajectory, at its times, with its values."""
+    model = default_model()
+    lay = Layout(model.n_links)
+    for s in rrlog.truth_series(model.n_links):
+        assert s.path in rows, s.path
+        assert np.array_equal(rows[s.path].t_ns, t_us * 1000), s.path
+    eul = np.degrees(hil.euler_to_mav(rrlog.euler_rows(x[:, lay.quat]).T)).T
+    for i, a in enumerate(rrlog.EULER_AXES):
+        got = scalars(rows[rrlog.euler_path(a, rrlog.TRUE)])[:, 0]
+        np.testing.assert_allclose(got, eul[:, i], atol=1e-9)
+    np.testing.assert_array_equal(scalars(rows[f"{rrlog.ALTITUDE_PLOT}/{rrlog.TRUE}"])[:, 0], x[:, lay.p_W][:, 2])
+    np.testing.assert_array_equal(scalars(rows[f"{rrlog.ROTORS_PLOT}/{rrlog.TRUE}"]), x[:, lay.omega])
+
+
+def test_gcs_case_rrd_is_one_merged_file_with_the_plants_trajectory(tmp_path: Path, procs) -> None:
+    # GIVEN `gcs case 1` over the wire for 2 s of simulated time with --rrd
+    rrd = tmp_path / "case1.rrd"
+    out = tmp_path / "out"
+    p = subprocess.Popen(GCS + ["case", "1", "--duration", "2", "--speed", "max", "--out", str(out), "--rrd",
+                                str(rrd), *port_flags()], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                         text=True, start_new_session=True)
+    procs.append(p)
+    log, _ = p.communicate(timeout=600)
+    assert p.returncode == 0, log
+    # THEN the user has one file (the parts are merged and gone), which `rerun rrd verify` accepts
+    assert f"recording: {rrd}" in log
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["case1.rrd", "out"]
+    verify(rrd)
+    rows, static, recs = read_rows(rrd)
+    assert len({r.recording_id for r in recs}) == 1
+    # AND its full-rate truth is the plant's trajectory, one row per control step
+    tr = read_trajectory(out / "case1_baseline.npy")
+    assert tr.t_us.size == 800 and np.array_equal(tr.t_us, np.arange(800) * DT_US)
+    assert_truth_matches(rows, tr.t_us, tr.x)
+    # AND the fcu's side is there at full rate too (command, Ωc, NN, σ, load), on the same timeline
+    for s in rrlog.control_series(2):
+        assert np.array_equal(rows[s.path].t_ns, tr.t_us * 1000), s.path
+    assert rrlog.VEHICLE in rows and rrlog.BODY in static
+
+
+def test_sigterm_of_plant_and_fcu_leaves_recording_and_tlog_complete(tmp_path: Path, procs) -> None:
+    # GIVEN plant and fcu at --speed max, each writing its footerless part, the fcu a .tlog
+    hil_p, gcs_p, api_p, ar, gr = free_ports(5)
+    traj, tlog = tmp_path / "traj.npy", tmp_path / "fcu.tlog"
+    parts = [tmp_path / "run.plant.rrd", tmp_path / "run.fcu.rrd"]
+    rid = ["--recording-id", "sigterm-run", "--rrd-no-footer", "--status-s", "0"]
+    plant = subprocess.Popen([str(BIN / "plant"), "--port", str(hil_p), "--speed", "max", "--scenario", "5",
+                              "--trajectory", str(traj), "--rrd", str(parts[0]), *rid],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    procs.append(plant)
+    fcu = subprocess.Popen([str(BIN / "fcu"), "--plant", f"127.0.0.1:{hil_p}", "--gcs-port", str(gcs_p),
+                            "--api-port", str(api_p), "--api-remote", str(ar), "--gcs-remote", str(gr),
+                            "--scenario", "5", "--controller", "adaptive", "--rrd", str(parts[1]),
+                            "--tlog", str(tlog), "--summary", str(tmp_path / "fcu.json"), *rid],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    procs.append(fcu)
+    # WHEN both are stopped by SIGTERM mid-run (past the first full batch, mid-way through a later one)
+    wait_until(lambda: rows_so_far(traj) >= 2400, "2400 plant steps")
+    os.kill(plant.pid, signal.SIGTERM)
+    assert plant.wait(60) == 0
+    os.kill(fcu.pid, signal.SIGTERM)
+    assert fcu.wait(60) == 0
+    # THEN each part holds every step up to the last, and the merged run verifies
+    tr = read_trajectory(traj)
+    run = merge(parts, tmp_path / "run.rrd")
+    verify(run)
+    rows, _, recs = read_rows(run)
+    assert {r.recording_id for r in recs} == {"sigterm-run"}
+    assert_truth_matches(rows, tr.t_us, tr.x)
+    steps = json.loads((tmp_path / "fcu.json").read_text())["steps"]
+    assert rows[rrlog.euler_path("roll", rrlog.CMD)].t_ns.size == steps >= tr.t_us.size
+    # AND the tlog reads back with every lockstep answer the fcu sent
+    msgs = read_tlog(tlog)
+    answers = {m.time_usec for m in msgs if m.get_type() == "HIL_ACTUATOR_CONTROLS"}
+    assert answers >= set(tr.t_us.tolist())
+
+
+def test_ctrl_c_of_gcs_sitl_leaves_one_recording_and_the_tlog(tmp_path: Path, procs) -> None:
+    # GIVEN `gcs sitl --rrd --tlog` at --speed max, telemetry heard by its own client
+    rrd, tlog = tmp_path / "sitl.rrd", tmp_path / "sitl.tlog"
+    p = subprocess.Popen(GCS + ["sitl", "--speed", "max", "--rrd", str(rrd), "--tlog", str(tlog), *port_flags()],
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    procs.append(p)
+    part = tmp_path / "sitl.plant.rrd"
+    wait_until(lambda: part.exists() and part.stat().st_size > 200_000, "the plant's first batch")
+    # WHEN the user presses Ctrl-C (SIGINT to the terminal's process group: gcs and both children)
+    os.killpg(p.pid, signal.SIGINT)
+    log, _ = p.communicate(timeout=120)
+    assert p.returncode == 0, log
+    # THEN one file is left, with a footer, verified; truth and control at full rate, telemetry beside them
+    assert f"recording: {rrd}" in log
+    assert not [f for f in tmp_path.iterdir() if f.name.startswith("sitl.") and f.name.count(".") > 1]
+    verify(rrd)
+    rows, _, recs = read_rows(rrd)
+    assert len({r.recording_id for r in recs}) == 1
+    t = rows[rrlog.euler_path("roll", rrlog.TRUE)].t_ns
+    assert t.size >= 2000 and np.array_equal(t, np.arange(t.size) * DT_US * 1000)
+    c = rows[rrlog.euler_path("roll", rrlog.CMD)].t_ns
+    assert abs(c.size - t.size) <= 1 and np.array_equal(c, np.arange(c.size) * DT_US * 1000)
+    assert rows[rrlog.euler_path("roll", rrlog.MAV)].t_ns.size > 0
+    # AND the tlog reads back (pymavlink), the lockstep and the ground traffic in it
+    kinds = {m.get_type() for m in read_tlog(tlog)}
+    assert {"HIL_SENSOR", "HIL_ACTUATOR_CONTROLS", "HEARTBEAT", "ATTITUDE"} <= kinds
