@@ -357,6 +357,7 @@ class FcuProcess:
         next_poll = t0
         next_status = t0 + status_s if status_s > 0 else math.inf
         spin = 0.0
+        ctl.warm()                      # compiled before pairing: a first step that compiles would look a stall
         while not self.stop.requested:
             frames, addr = self.hil.recv(0.01, spin)
             now = time.monotonic()

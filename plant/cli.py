@@ -233,6 +233,8 @@ class PlantProcess:
         speed = self.args.speed
         status_s = self.args.status_s
         end_us = None if self.duration is None else int(round(self.duration * 1e6))
+        from plant.dynamics import warm
+        warm()                          # compiled before pairing: a first step that compiles would look a stall
         if not self.wait_for_fcu():
             return self.finish(0.0)
         t0 = self.t_start = time.monotonic()

@@ -1,0 +1,98 @@
+"""Garbage on every port while a case flies in lockstep: nothing crashes, no step lost, counted, same trajectory."""
+
+from __future__ import annotations
+
+import socket
+import time
+from dataclasses import asdict
+
+import numpy as np
+from garbage import KINDS, corpus
+from hardproc import fly_until, procs, summary  # noqa: F401  (procs: the fixture)
+
+from fcu.ground import Ground
+from gcs import sim
+from plant import hil
+from plant.link import Link
+from plant.trajectory import read_trajectory
+
+N = 10_000                    # datagrams to each of the three ports
+DURATION_S = 6.0              # simulated; flown at --speed 1 so the garbage lands mid-flight
+CASE, CONTROLLER = "5", "adaptive"
+
+
+def expected_counts(data: list[bytes]) -> tuple[dict, dict, int]:
+    """What the links and the ground contract count for this corpus, in-process (the same parsers)."""
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    lean = Link(("127.0.0.1", 0), 1, hil.COMP_PLANT, lean=True)
+    ground = Link(("127.0.0.1", 0), 1, hil.COMP_FCU)
+    g = Ground(scenario_running=True)
+    plant_rejected = 0
+    try:
+        for d in data:
+            for lk in (lean, ground):
+                tx.sendto(d, lk.address)
+            frames, _ = lean.recv(5.0)
+            plant_rejected += len(frames) or 1           # from an unpaired address: every frame refused
+            frames, _ = ground.recv(5.0)
+            for m in frames:
+                g.handle(m, 100.0, 0)
+    finally:
+        tx.close()
+        lean.close()
+        ground.close()
+    return asdict(ground.counters), asdict(g.counters), lean.counters.bad_frames + plant_rejected
+
+
+def test_corpus_covers_every_kind_and_links_never_raise():
+    # GIVEN the corpus WHEN parsed by both kinds of link THEN every kind is there and nothing raises
+    c = corpus(len(KINDS) * 50, seed=3)
+    assert {k for k, _ in c} == set(KINDS)
+    ground, counters, plant_refused = expected_counts([d for _, d in c])
+    assert ground["bad_frames"] > 0 and plant_refused >= len(c) and counters["errors"] == 0
+
+
+def test_garbage_on_every_port_while_a_case_flies(procs, tmp_path):  # noqa: F811
+    data = [d for _, d in corpus(N, seed=20170601)]
+    link_counts, ground_counts, plant_refused = expected_counts(data)
+    ref = sim.run(CASE, CONTROLLER, duration_s=DURATION_S)
+    # GIVEN case 5 flying in lockstep at real time, warmed up
+    traj = tmp_path / "traj.npy"
+    plant, _ = procs.plant("--scenario", CASE, "--duration", f"{DURATION_S:g}", "--speed", "1", "--trajectory",
+                           str(traj), "--summary", str(tmp_path / "plant.json"))
+    fcu, _ = procs.fcu("--scenario", CASE, "--controller", CONTROLLER, "--summary", str(tmp_path / "fcu.json"))
+    with procs.vehicle() as v:
+        fly_until(v, 0.5)
+    # WHEN 10,000 bad datagrams go to the plant's port and to each ground link, from one foreign socket
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    tx.bind(("127.0.0.1", 0))
+    tx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 16)
+    ports = (procs.hil, procs.gcs, procs.api)
+    t0 = time.monotonic()
+    for i, d in enumerate(data):
+        for p in ports:
+            tx.sendto(d, ("127.0.0.1", p))
+        if i % 16 == 15:
+            time.sleep(0.002)
+    sent_s = time.monotonic() - t0
+    assert plant.poll() is None, f"the flight ended before the garbage did ({sent_s:.1f} s)"
+    tx.close()
+    assert plant.wait(120) == 0
+    assert procs.term(fcu) == 0
+    # THEN nothing crashed, no step was lost, and the trajectory is the undisturbed one, bit for bit
+    p, f = summary(tmp_path / "plant.json"), summary(tmp_path / "fcu.json")
+    steps = int(round(DURATION_S / 0.0025))
+    assert p["steps"] == steps and f["steps"] == steps
+    tr = read_trajectory(traj)
+    assert tr.x.shape == ref.x.shape and np.array_equal(tr.x, ref.x)
+    # AND every bad datagram was counted: the plant refused each (bad frames, or frames from a non-peer)
+    assert p["rejected"] + p["bad_frames"] == plant_refused
+    # AND each ground link parsed the corpus exactly as in-process, the contract refused the same messages
+    for name in ("ground", "api"):
+        c = f["ground_links"][name]
+        assert c["datagrams_in"] >= N and c["bad_frames"] == link_counts["bad_frames"], (name, c, link_counts)
+    for k in ("refused_commands", "refused_targets", "refused_params", "other_system", "ignored"):
+        assert f["ground"][k] == 2 * ground_counts[k], (k, f["ground"], ground_counts)
+    assert f["ground"]["errors"] == 0
+    print(f"garbage: {3 * N} datagrams in {sent_s:.1f} s; plant refused {plant_refused}; per ground link "
+          f"{link_counts['bad_frames']} bad frames; contract refusals {ground_counts}")
