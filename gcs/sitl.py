@@ -141,7 +141,7 @@ def finish_recording(vs: object, rec: object | None, what: str) -> None:
     out = vs.merge_parts()
     vs.stop_servers()
     if out is not None:
-        print(f"{what}: recording: {out}  (open it with `rerun {out}`)", flush=True)
+        print(f"{what}: recording: {out.resolve()}  (open it with `rerun {out.resolve()}`)", flush=True)
 
 
 def _run(args: argparse.Namespace) -> int:
