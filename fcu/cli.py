@@ -25,6 +25,7 @@ from plant.model import default_model
 from plant.watchdog import PeerWatch, Step, classify
 
 HIL_PORT, GCS_PORT, GCS_REMOTE, API_PORT, API_REMOTE = 4560, 18570, 14550, 14580, 14540
+TLOG_ONCE_S = 0.002              # wall: a frame repeated within this is the same message sent to another peer
 GROUND_POLL_S = 0.005            # wall: how often the ground links are drained while the HIL link is busy
 GROUND_BURST = 64                # datagrams read per ground link per poll (a flood cannot starve the HIL link)
 
@@ -156,7 +157,8 @@ class FcuProcess:
                 signing.enable(gl.link.mav, key, link_id=i)
         self.stats = HilStats()
         self.stop = Stop()
-        self.tlog = TlogWriter(args.tlog) if args.tlog else None
+        # one record per message: a stream frame sent on both ground links (or to several peers) is written once
+        self.tlog = TlogWriter(args.tlog, once_s=TLOG_ONCE_S) if args.tlog else None
         if self.tlog is not None:
             for lk in (self.hil, g, a):
                 lk.tap = self.tlog.write

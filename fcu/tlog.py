@@ -4,6 +4,8 @@ The format of MAVProxy and QGroundControl telemetry logs (no file header), read 
 `mavutil.mavlink_connection(path)` and MAVExplorer. One record per frame: a UDP datagram holding several
 frames (the lockstep datagram holds three) is split first, so every reader sees one timestamp per message.
 Records are written unbuffered (one `write` per datagram), so a killed process leaves a readable file.
+With `once_s`, a frame that repeats one written less than once_s ago with the same source, message id and payload
+(only the sequence number differs: the same message sent on two links or to several peers) is written once.
 """
 
 from __future__ import annotations
@@ -53,6 +55,13 @@ def split_frames(data: bytes | bytearray | memoryview) -> list[bytes]:
     return out
 
 
+def frame_key(frame: bytes) -> bytes:
+    """A frame without its sequence number, CRC and signature: source, message id and payload."""
+    if frame[0] == MAGIC_V2:
+        return frame[5:HEADER_V2 + frame[1]]
+    return frame[3:HEADER_V1 + frame[1]]
+
+
 def record(t_us: int, frame: bytes) -> bytes:
     """One tlog record."""
     return _TS.pack(int(t_us)) + frame
@@ -61,11 +70,15 @@ def record(t_us: int, frame: bytes) -> bytes:
 class TlogWriter:
     """Appends every frame the caller hands it (received or sent) to a .tlog, stamped by `clock` (Unix µs)."""
 
-    def __init__(self, path: str | os.PathLike, clock: Callable[[], float] = time.time) -> None:
+    def __init__(self, path: str | os.PathLike, clock: Callable[[], float] = time.time,
+                 once_s: float = 0.0) -> None:
         self.path = Path(path)
         self._f = open(self.path, "wb", buffering=0)
         self._clock = clock
         self.frames = 0
+        self.repeats = 0                   # frames not written again (once_s)
+        self._once_us = int(once_s * 1e6)
+        self._recent: dict[bytes, int] = {}
 
     def write(self, data: bytes | bytearray | memoryview, t_us: int | None = None) -> int:
         """Log the frames of one datagram (or a single frame); the number of frames written."""
@@ -73,10 +86,28 @@ class TlogWriter:
             return 0
         t = int(self._clock() * 1e6) if t_us is None else int(t_us)
         frames = split_frames(data)
+        if self._once_us and frames:
+            frames = self._first_copies(frames, t)
         if frames:
             self._f.write(b"".join(_TS.pack(t) + f for f in frames))
             self.frames += len(frames)
         return len(frames)
+
+    def _first_copies(self, frames: list[bytes], t: int) -> list[bytes]:
+        recent = self._recent
+        if len(recent) > 256:
+            for k in [k for k, t0 in recent.items() if t - t0 >= self._once_us]:
+                del recent[k]
+        out = []
+        for f in frames:
+            key = frame_key(f)
+            t0 = recent.get(key)
+            if t0 is not None and t - t0 < self._once_us:
+                self.repeats += 1
+                continue
+            recent[key] = t
+            out.append(f)
+        return out
 
     def close(self) -> None:
         self._f.close()

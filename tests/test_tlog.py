@@ -216,3 +216,20 @@ def test_wall_clock_default_stamp(tmp_path: Path) -> None:
         w.write(synthetic_streams(0.01)[0])
     (m, *_) = read_tlog(path)
     assert before - 1 <= m._timestamp <= time.time() + 1
+
+
+def test_once_writes_a_message_sent_on_two_links_once(tmp_path: Path) -> None:
+    # GIVEN one ATTITUDE packed for two links (two encoders: different sequence numbers), then a new one
+    a, b = (mavlink2.MAVLink(None, srcSystem=1, srcComponent=1) for _ in range(2))
+    b.seq = 7
+    m1, m2 = a.attitude_encode(10, 0.1, 0, 0, 0, 0, 0), b.attitude_encode(10, 0.1, 0, 0, 0, 0, 0)
+    later = a.attitude_encode(20, 0.1, 0, 0, 0, 0, 0)
+    clock = iter([100.0, 100.0005, 100.001, 101.0]).__next__
+    with TlogWriter(tmp_path / "once.tlog", clock=clock, once_s=0.002) as w:
+        f1 = m1.pack(a)
+        w.write(f1)
+        w.write(m2.pack(b))                       # the same message on the other link: not again
+        w.write(later.pack(a))
+        w.write(f1)                               # the same bytes a second later: traffic again, written
+    msgs = read_tlog(tmp_path / "once.tlog")
+    assert [m.time_boot_ms for m in msgs] == [10, 20, 10] and w.repeats == 1
