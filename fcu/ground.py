@@ -217,14 +217,20 @@ class Ground:
     _next_due: dict[int, int] = field(default_factory=dict)
     _said: dict[str, float] = field(default_factory=dict)
     events: list[str] = field(default_factory=list)     # texts for the shell's console log
+    _target_key: tuple | None = None                    # what `target()` last built its Target from
+    _target: Target | None = None
 
     # -- what the controller tracks --
 
     def target(self) -> Target:
         """The target in force, in the thesis' frames (filtered: ground targets are steps)."""
-        euler = euler_from_quat(hil.quat_from_mav(self.q_target_ned))
-        return Target(euler=euler, filtered=True, thrust=self.thrust, q=self.q_joint.copy(),
-                      q_dot=np.zeros(self.n_links), gripper=self.gripper)
+        key = (tuple(self.q_target_ned), self.thrust, tuple(self.q_joint), self.gripper)
+        if key != self._target_key:             # built once per change, not once per 2.5 ms step
+            euler = euler_from_quat(hil.quat_from_mav(self.q_target_ned))
+            self._target = Target(euler=euler, filtered=True, thrust=self.thrust, q=self.q_joint.copy(),
+                                  q_dot=np.zeros(self.n_links), gripper=self.gripper)
+            self._target_key = key
+        return self._target
 
     def custom_mode(self) -> int:
         return custom_mode(self.main_mode, self.sub_mode)

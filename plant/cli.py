@@ -20,7 +20,7 @@ from plant.state import initial_state
 
 HIL_PORT = 4560
 WARM_STEPS = 400                # steps/s "steady" is counted after these (the fcu compiles on its first steps)
-SPIN_S = 0.0                     # wall: busy-poll window before sleeping (0: measured slower on a shared 2-core VM)
+SPIN_S = 0.0005                  # wall: busy-poll window before sleeping (an idle vCPU takes ~50 µs to wake)
 
 
 @dataclass

@@ -136,13 +136,11 @@ def step(model: Model, x: np.ndarray, omega_c: np.ndarray, tau_c: np.ndarray, t_
 def _advance(model: Model, xa: np.ndarray, wc: np.ndarray, tc: np.ndarray, d3: np.ndarray, dt_us: int,
              I_pay: np.ndarray, ground: bool) -> StepResult:
     """The arithmetic of `step` on checked arguments: count and clip the commands, one RK4 step."""
-    sat_r = int(np.count_nonzero((wc < 0.0) | (wc > model.omega_max)))
-    sat_j = int(np.count_nonzero(np.abs(tc) > model.tau_max))
-    wc = np.clip(wc, 0.0, model.omega_max)
-    tc = np.clip(tc, -model.tau_max, model.tau_max)
     out = np.empty_like(xa)
-    contact = kernels.rk4_kernel(model.inertia6, model.link_R0, model.link_p, I_pay, model.rotor,
-                                 model.arm_act, model.g, model.gear_h, ground, xa, wc, tc, d3, dt_us * 1e-6, out)
+    info = np.empty(3, dtype=np.int64)
+    kernels.plant_step_kernel(model.inertia6, model.link_R0, model.link_p, I_pay, model.rotor, model.arm_act,
+                              model.g, model.gear_h, ground, xa, wc, tc, d3, dt_us * 1e-6, out, info)
+    contact, sat_r, sat_j = int(info[0]), int(info[1]), int(info[2])
     if contact < 0:
         raise Diverged(f"the plant state went non-finite in the RK4 step of {dt_us} µs (|q_dot| up to "
                        f"{np.max(np.abs(xa[kernels.ARM0:kernels.ARM0 + 2 * model.n_links])):.3g} rad/s, |w_B| up to "

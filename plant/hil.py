@@ -18,12 +18,12 @@ pairs differ by a rotation of pi about x:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
-from plant import hilcodec
+from plant import hilcodec, kernels
 from plant.params import VALUES
 
 OMEGA_MAX = VALUES["omega_max"]      # rad/s: controls[0:4] = omega_c / OMEGA_MAX
@@ -35,6 +35,8 @@ EARTH_RADIUS_M = 6_378_137.0
 N_CONTROLS = 16
 GRIPPER_CHANNEL = 6
 INT16_MAX = 32767
+_ZERO3_F32 = np.zeros(3, dtype=np.float32)
+_ZERO3_F32.setflags(write=False)
 
 
 # --- frame conversions (the only place they are written) ----------------------------------------------------
@@ -89,9 +91,11 @@ def _cm_s(v: float) -> tuple[int, bool]:
 
 # --- plant -> fcu -------------------------------------------------------------------------------------------
 
-@dataclass(frozen=True)
-class Measurement:
-    """What the fcu receives for step t_us, exactly as it is on the wire (MAVLink frames and types)."""
+class Measurement(NamedTuple):
+    """What the fcu receives for step t_us, exactly as it is on the wire (MAVLink frames and types).
+
+    Immutable (a NamedTuple: built twice per 2.5 ms step, ~5x cheaper than a frozen dataclass).
+    """
 
     time_us: int
     quat: np.ndarray       # float32 [w,x,y,z], FRD -> NED (HIL_STATE_QUATERNION.attitude_quaternion)
@@ -109,10 +113,9 @@ class Measurement:
         """The measurement in the thesis' frames, float64, as the control core takes it."""
         n = self.arm.size // 3
         arm = self.arm.astype(np.float64)
-        qt = quat_from_mav(self.quat.astype(np.float64))
         return CoreMeasurement(
             t=self.time_us * 1e-6,
-            quat=qt,
+            quat=quat_from_mav(self.quat.astype(np.float64)),
             w_B=vec_from_mav(self.rates.astype(np.float64)),
             q=arm[:n], q_dot=arm[n:2 * n], tau=arm[2 * n:3 * n],
             p_W=world_from_geodetic(self.lat, self.lon, self.alt),
@@ -120,8 +123,7 @@ class Measurement:
         )
 
 
-@dataclass(frozen=True)
-class CoreMeasurement:
+class CoreMeasurement(NamedTuple):
     """A measurement in the thesis' frames (float64 values of the wire's numbers)."""
 
     t: float               # s
@@ -134,30 +136,34 @@ class CoreMeasurement:
     v_W: np.ndarray        # m/s, world NWU
 
 
+_ARM_INDEX: dict[int, np.ndarray] = {}
+
+
+def _arm_index(n: int) -> np.ndarray:
+    """Indices of [q, q_dot, tau] in the state vector (the layout of plant.kernels)."""
+    idx = _ARM_INDEX.get(n)
+    if idx is None:
+        a = kernels.ARM0
+        idx = np.r_[a:a + 2 * n, a + 2 * n + 4:a + 3 * n + 4]
+        _ARM_INDEX[n] = idx
+    return idx
+
+
 def measure(x: np.ndarray, time_us: int, n_links: int, accel_B: np.ndarray | None = None) -> Measurement:
     """What the plant sends for state x at time_us: the one rounding of the contract (float32, int16 cm/s).
 
     accel_B: specific force in body FLU coordinates (m/s^2); zeros if not given.
     """
-    from plant.state import Layout  # local: plant.state imports the kernels
-
-    lay = Layout(n_links)
-    qt = x[lay.quat]
-    w = x[lay.w_B]
-    v = vec_to_mav(x[lay.v_W])
-    vel = np.zeros(3, dtype=np.int16)
-    sat = 0
-    for i in range(3):
-        c, s = _cm_s(float(v[i]))
-        vel[i] = c
-        sat += s
-    lat, lon, alt = geodetic_from_world(x[lay.p_W])
-    rates = vec_to_mav(w).astype(np.float32)
-    acc = np.zeros(3) if accel_B is None else vec_to_mav(accel_B)
-    arm = np.concatenate([x[lay.q], x[lay.q_dot], x[lay.tau]]).astype(np.float32)
-    return Measurement(time_us=int(time_us), quat=quat_to_mav(qt).astype(np.float32), rates=rates, gyro=rates,
-                       accel=acc.astype(np.float32), lat=lat, lon=lon, alt=alt, vel=vel, arm=arm,
-                       vel_saturated=sat)
+    v = vec_to_mav(x[kernels.V_W:kernels.V_W + 3]).tolist()
+    c0, s0 = _cm_s(v[0])
+    c1, s1 = _cm_s(v[1])
+    c2, s2 = _cm_s(v[2])
+    lat, lon, alt = geodetic_from_world(x[kernels.P_W:kernels.P_W + 3])
+    rates = vec_to_mav(x[kernels.W_B:kernels.W_B + 3]).astype(np.float32)
+    acc = _ZERO3_F32 if accel_B is None else vec_to_mav(accel_B).astype(np.float32)
+    return Measurement(int(time_us), quat_to_mav(x[kernels.QUAT:kernels.QUAT + 4]).astype(np.float32), rates, rates,
+                       acc, lat, lon, alt, np.array((c0, c1, c2), dtype=np.int16),
+                       x[_arm_index(n_links)].astype(np.float32), s0 + s1 + s2)
 
 
 # --- fcu -> plant -------------------------------------------------------------------------------------------
@@ -251,17 +257,14 @@ def decode_measurement(sensor: object, state: object, arm: object, n_links: int)
         raise ValueError(f"frames of different steps: {t}, {state.time_usec}, {arm.time_usec}")
     if arm.array_id != ARM_ARRAY_ID:
         raise ValueError(f"DEBUG_FLOAT_ARRAY array_id {arm.array_id}, expected {ARM_ARRAY_ID}")
-    vel = np.array([state.vx, state.vy, state.vz], dtype=np.int16)
-    sat = int(np.count_nonzero(np.abs(vel.astype(np.int32)) == INT16_MAX))
-    return Measurement(
-        time_us=t,
-        quat=np.array(state.attitude_quaternion, dtype=np.float32),
-        rates=np.array([state.rollspeed, state.pitchspeed, state.yawspeed], dtype=np.float32),
-        gyro=np.array([sensor.xgyro, sensor.ygyro, sensor.zgyro], dtype=np.float32),
-        accel=np.array([sensor.xacc, sensor.yacc, sensor.zacc], dtype=np.float32),
-        lat=int(state.lat), lon=int(state.lon), alt=int(state.alt), vel=vel,
-        arm=np.array(arm.data[:3 * n_links], dtype=np.float32),
-        vel_saturated=sat)
+    vx, vy, vz = state.vx, state.vy, state.vz
+    sat = (abs(vx) == INT16_MAX) + (abs(vy) == INT16_MAX) + (abs(vz) == INT16_MAX)
+    return Measurement(t, np.array(state.attitude_quaternion, dtype=np.float32),
+                       np.array((state.rollspeed, state.pitchspeed, state.yawspeed), dtype=np.float32),
+                       np.array((sensor.xgyro, sensor.ygyro, sensor.zgyro), dtype=np.float32),
+                       np.array((sensor.xacc, sensor.yacc, sensor.zacc), dtype=np.float32),
+                       int(state.lat), int(state.lon), int(state.alt), np.array((vx, vy, vz), dtype=np.int16),
+                       np.array(arm.data[:3 * n_links], dtype=np.float32), int(sat))
 
 
 def same_measurement(a: Measurement, b: Measurement) -> bool:

@@ -76,6 +76,8 @@ class _Spec:
         for name, n in zip(names, lengths, strict=True):
             is_char = cls.fieldtypes[cls.fieldnames.index(name)] == "char"
             self.wire.append((name, 1 if (n == 0 or is_char) else n, is_char))
+        self.names = [w[0] for w in self.wire]
+        self.scalars_only = all(n == 1 and not c for _, n, c in self.wire)
 
     def values(self, fields: dict) -> list:
         """Flatten a dict of field values into the struct's argument list (wire order)."""
@@ -91,6 +93,8 @@ class _Spec:
     def fields(self, payload: bytes) -> dict:
         """Unpack a (zero-padded) payload into a dict of field values."""
         flat = self.struct.unpack(payload)
+        if self.scalars_only:
+            return dict(zip(self.names, flat, strict=True))
         d: dict = {}
         i = 0
         for name, n, is_char in self.wire:

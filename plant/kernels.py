@@ -372,3 +372,40 @@ def rk4_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, omega_c, 
             xout[V_W + r] = 0.0
             xout[W_B + r] = 0.0
     return contact
+
+
+@njit(cache=True)
+def plant_step_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, omega_c, tau_c, delta3, dt, xout,
+                      info):
+    """`rk4_kernel` with the commands clipped first: omega_c to [0, omega_max], tau_c to [-tau_max, tau_max].
+
+    info (int64[3]) gets [contact (1/0, -1 diverged), rotor commands clipped, joint commands clipped]. A NaN
+    command is passed on unclipped (and the step then diverges): callers check finiteness.
+    """
+    wmax, tmax = rotor[5], arm_act[2]
+    wc = np.empty(4)
+    sat_r = 0
+    for i in range(4):
+        w = omega_c[i]
+        if w < 0.0:
+            w = 0.0
+            sat_r += 1
+        elif w > wmax:
+            w = wmax
+            sat_r += 1
+        wc[i] = w
+    n = tau_c.shape[0]
+    tc = np.empty(n)
+    sat_j = 0
+    for i in range(n):
+        t = tau_c[i]
+        if t > tmax:
+            t = tmax
+            sat_j += 1
+        elif t < -tmax:
+            t = -tmax
+            sat_j += 1
+        tc[i] = t
+    info[0] = rk4_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, wc, tc, delta3, dt, xout)
+    info[1] = sat_r
+    info[2] = sat_j

@@ -10,8 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from plant import dynamics
-from plant.frames import R_from_quat
+from plant import dynamics, kernels
 from plant.hil import Measurement, decode_controls, measure
 from plant.model import Model
 from plant.payload import NO_PAYLOAD
@@ -50,12 +49,15 @@ class PlantCore:
         self.contact = False
         self.counters = PlantCounters()
         self._v_prev = self.x[self.lay.v_W].copy()
+        self._R = np.empty((3, 3))
         self._accel_B = self._specific_force(np.zeros(3))
 
     def _specific_force(self, a_W: np.ndarray) -> np.ndarray:
         """Accelerometer reading (m/s^2, body FLU): R_WB^T (a_W - g_W)."""
-        g_W = np.array([0.0, 0.0, -self.model.g])
-        return R_from_quat(self.x[self.lay.quat]).T @ (a_W - g_W)
+        kernels.quat_to_R(self.x[self.lay.quat], self._R)
+        f = a_W.copy()
+        f[2] += self.model.g                     # a_W - g_W with g_W = [0, 0, -g]
+        return self._R.T @ f
 
     def measurement(self) -> Measurement:
         """What the fcu receives for the current step (the contract's one rounding); call once per step."""
