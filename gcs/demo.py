@@ -107,6 +107,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f"  web viewer at {vs.web_url}")
     rec = vs.recorder("gcs")
     tel = rec.telemetry() if rec is not None else None
+    if (note := vs.parts_note("gcs demo")) is not None:
+        print(f"  {note}")
     t0 = time.monotonic()
     grace = 0.0
     try:

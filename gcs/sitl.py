@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -15,6 +16,21 @@ from gcs.cli import UserError
 
 HIL_PORT, GCS_PORT, API_PORT, API_REMOTE = 4560, 18570, 14580, 14540
 CTRL_C_GRACE_S = 3.0             # wall: after Ctrl-C, how long the children get to finish on their own
+PR_SET_PDEATHSIG = 1             # prctl(2) option: the signal a child gets when its parent dies
+
+
+def die_with_parent(parent_pid: int) -> Callable[[], None]:
+    """A `preexec_fn`: the child gets SIGTERM when this process dies, even by kill -9 (Linux; elsewhere a no-op).
+
+    So a killed `gcs` leaves no plant or fcu flying on: they stop as on Ctrl-C and close their recordings.
+    """
+    def _set() -> None:
+        if sys.platform.startswith("linux"):
+            import ctypes
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+        if os.getppid() != parent_pid:          # the parent died before prctl took effect
+            os.kill(os.getpid(), signal.SIGTERM)
+    return _set
 
 
 @dataclass
@@ -58,7 +74,7 @@ class Pair:
             if self.log_dir is not None:
                 out = open(self.log_dir / f"{name}.log", "w")
             self.procs[name] = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT if out else None,
-                                                start_new_session=False)
+                                                start_new_session=False, preexec_fn=die_with_parent(os.getpid()))
             time.sleep(0.2)
             if self.procs[name].poll() is not None:
                 self.stop()
@@ -166,6 +182,8 @@ def _run(args: argparse.Namespace) -> int:
     codes: dict[str, int | None] = {}
     try:
         pair.start()
+        if (note := vs.parts_note("gcs sitl")) is not None:
+            print(note, flush=True)
         if vs.web_url:
             print(f"gcs sitl: web viewer at {vs.web_url}", flush=True)
         if vs.enabled:

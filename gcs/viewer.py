@@ -179,6 +179,15 @@ class ViewerSession:
         """The environment for child processes: the run's recording id."""
         return {**os.environ, rrlog.RECORDING_ID_ENV: self.recording_id}
 
+    def parts_note(self, what: str) -> str | None:
+        """What to tell the user at start: where the parts go, and how to merge them if `gcs` is killed."""
+        parts = [str(p) for p in dict.fromkeys(self.parts) if p != self.rrd]
+        if self.rrd is None or not parts:
+            return None
+        return (f"{what}: the processes write {', '.join(parts)}; merged into {self.rrd} on exit. If {what} is "
+                f"killed (kill -9), merge them yourself: rerun rrd merge --continue-on-error {' '.join(parts)} "
+                f"-o {self.rrd}")
+
     def merge_parts(self) -> Path | None:
         """Merge the parts that exist into `rrd` (`rerun rrd merge`), delete them; the file's path, or None.
 

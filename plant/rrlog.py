@@ -18,8 +18,11 @@ is world NED (x north, y east, z down; rerun's view coordinates RIGHT_HAND_Z_DOW
 Cost and memory: a step is one row copied into a preallocated buffer (a few µs); frames, units and Euler angles
 are computed per batch and sent with `send_columns` (one chunk per entity per batch), then the stream is flushed,
 so neither our buffers nor the SDK's queue grow. A batch is sent when its buffer is full (FILE_BATCH rows to a
-file, LIVE_BATCH with a viewer), every LIVE_FLUSH_S of wall time with a viewer (so it moves), on `close()`, at
-exit and on SIGTERM/SIGINT (`close_on_exit`), so a stopped process leaves a complete file up to its last step.
+file, LIVE_BATCH with a viewer), when its oldest row is FLUSH_S of wall time old (so a viewer moves) or
+FLUSH_SIM_S of simulated time old (at --speed max), on `close()`, at exit and on SIGTERM/SIGINT
+(`close_on_exit`), so a stopped process leaves a complete file up to its last step, and a kill -9 loses at most
+the last FLUSH_S of wall time or FLUSH_SIM_S of sim time, whichever is less (`rr.flush` waits until the batch
+is written to the file descriptor, so it survives the process: the kernel has it).
 The file sink keeps about 2 kB per chunk in memory for the RRD footer (~25 MB per hour of sim time for truth +
 control); `footer=False` makes memory flat (`rerun rrd merge` adds the footer afterwards, as `gcs` does).
 """
@@ -68,10 +71,13 @@ MOMENT_AXES = ("x", "y", "z")
 LOG = "/log"                         # text events (STATUSTEXT)
 TRUE, CMD, MAV, NN = "true", "cmd", "mav", "nn"
 TRAIL_S = 20.0                       # s of path shown behind the vehicle
-FILE_BATCH = 2000                    # rows per batch writing to a file only (5 s of sim time at 400 Hz)
-LIVE_BATCH = 400                     # rows per batch with a live viewer ...
-LIVE_FLUSH_S = 0.5                   # ... and at least this often (wall s), so the viewer moves
+FILE_BATCH = 2000                    # rows per batch writing to a file only (5 s of sim time at 400 Hz) ...
+LIVE_BATCH = 400                     # ... and with a live viewer; but a batch is sent once its oldest row is
+FLUSH_S = 0.5                        # ... this old in wall s (a viewer moves; a kill -9 loses less), or
+FLUSH_SIM_S = 1.0                    # ... this old in sim s (at --speed max: one flush per simulated second)
+TELEMETRY_FLUSH_SIM_S = 0.5          # the same for `gcs`' telemetry logger (a few rows: cheap to send often)
 FLUSH_TIMEOUT_S = 1.0                # the longest a batch waits for the sinks (wall s)
+FLUSH_WAIT_EVERY = 8                 # an age-triggered batch waits for the sinks only every this many batches
 
 
 def euler_path(axis: str, leaf: str) -> str:
@@ -238,27 +244,43 @@ _guard = _SignalGuard()
 
 
 class _Batched:
-    """Flush policy shared by the loggers: on a full buffer, after flush_s of wall time, on close."""
+    """Flush policy shared by the loggers: on a full buffer, when the batch's oldest row is flush_s of wall time
+    or flush_sim_s of simulated time old (None: no such bound), on close."""
 
-    def __init__(self, rec: rr.RecordingStream, flush_s: float | None, clock: Callable[[], float]) -> None:
+    def __init__(self, rec: rr.RecordingStream, flush_s: float | None, clock: Callable[[], float],
+                 flush_sim_s: float | None = None) -> None:
         self.rec = rec
         self.flush_s = flush_s
+        self.flush_sim_us = None if flush_sim_s is None else int(round(flush_sim_s * 1e6))
         self._clock = clock
-        self._last_flush = clock()
+        self._oldest_wall: float | None = None      # wall time / sim time of the batch's first row (None: empty)
+        self._oldest_us = 0
         self.closed = False
         self.rows_sent = 0
+        self._unwaited = 0
 
-    def _maybe_flush(self, full: bool) -> None:
-        if full or (self.flush_s is not None and self._clock() - self._last_flush >= self.flush_s):
-            self.flush()
+    def _maybe_flush(self, full: bool, t_us: int) -> None:
+        """After a row at sim time t_us went in: send the batch if full or its oldest row is too old."""
+        if self._oldest_wall is None:
+            self._oldest_wall, self._oldest_us = self._clock(), t_us
+        if (full or (self.flush_sim_us is not None and t_us - self._oldest_us >= self.flush_sim_us)
+                or (self.flush_s is not None and self._clock() - self._oldest_wall >= self.flush_s)):
+            self.flush(wait=full)
 
-    def flush(self) -> None:
-        """Send the buffered rows now. A SIGTERM/SIGINT arriving meanwhile takes effect once the batch is out."""
-        self._last_flush = self._clock()
+    def flush(self, wait: bool = True) -> None:
+        """Send the buffered rows now. A SIGTERM/SIGINT arriving meanwhile takes effect once the batch is out.
+
+        wait: block until the sinks have written the batch (to the file descriptor, for a file). An age-triggered
+        batch only starts the flush (the writer thread has it on disk within ms), and every FLUSH_WAIT_EVERY-th
+        one waits, so the SDK's queue stays bounded without the lockstep loop waiting on every small batch.
+        """
+        self._oldest_wall = None
+        self._unwaited = 0 if wait or self._unwaited + 1 >= FLUSH_WAIT_EVERY else self._unwaited + 1
         _guard.busy += 1
         try:
             self._send()
-            self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)   # bounds the SDK's queue: memory stays flat at any speed
+            # waiting bounds the SDK's queue: memory stays flat at any speed
+            self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S if self._unwaited == 0 else 0.0)
         finally:
             _guard.busy -= 1
             _guard.raise_pending()
@@ -351,8 +373,9 @@ class TruthLogger(_Batched):
     """
 
     def __init__(self, rec: rr.RecordingStream, model: Model, capacity: int = FILE_BATCH, flush_s: float | None = None,
-                 scene_hz: float = 25.0, clock: Callable[[], float] = time.monotonic) -> None:
-        super().__init__(rec, flush_s, clock)
+                 scene_hz: float = 25.0, clock: Callable[[], float] = time.monotonic,
+                 flush_sim_s: float | None = None) -> None:
+        super().__init__(rec, flush_s, clock, flush_sim_s)
         self.model = model
         self.lay = Layout(model.n_links)
         self.nx = self.lay.size
@@ -378,7 +401,7 @@ class TruthLogger(_Batched):
             r[self.nx:self.nx + 3] = delta_B
         r[self.nx + 3] = 1.0 if payload_held else 0.0
         self.buf.append(t_us, r)
-        self._maybe_flush(self.buf.full)
+        self._maybe_flush(self.buf.full, t_us)
 
     def _send(self) -> None:
         t_us, rows = self.buf.take()
@@ -443,8 +466,8 @@ class ControlLogger(_Batched):
 
     def __init__(self, rec: rr.RecordingStream, n_links: int = 2, capacity: int = FILE_BATCH,
                  flush_s: float | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
-        super().__init__(rec, flush_s, clock)
+                 clock: Callable[[], float] = time.monotonic, flush_sim_s: float | None = None) -> None:
+        super().__init__(rec, flush_s, clock, flush_sim_s)
         self.n = n_links
         self.series = control_series(n_links)
         self.width = 3 + 3 + n_links + 4 + n_links + 3 + 3 + 3 + 1
@@ -475,7 +498,7 @@ class ControlLogger(_Batched):
         r[a + 6:a + 9] = sigma2
         r[a + 9] = load
         self.buf.append(t_us, r)
-        self._maybe_flush(self.buf.full)
+        self._maybe_flush(self.buf.full, t_us)
 
     def _send(self) -> None:
         t_us, r = self.buf.take()
@@ -558,8 +581,8 @@ class TelemetryLogger(_Batched):
 
     def __init__(self, rec: rr.RecordingStream, n_links: int = 2, capacity: int = 200,
                  flush_s: float | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
-        super().__init__(rec, flush_s, clock)
+                 clock: Callable[[], float] = time.monotonic, flush_sim_s: float | None = None) -> None:
+        super().__init__(rec, flush_s, clock, flush_sim_s)
         self.series = telemetry_series(n_links)
         self.bufs = {k: RowBuffer(sum(s.width for s in ss), capacity) for k, ss in self.series.items()}
         self.n_links = n_links
@@ -592,7 +615,7 @@ class TelemetryLogger(_Batched):
     def _append(self, kind: str, t_us: int, row: np.ndarray) -> None:
         b = self.bufs[kind]
         b.append(t_us, row)
-        self._maybe_flush(b.full)
+        self._maybe_flush(b.full, t_us)
 
     def _send(self) -> None:
         for kind, b in self.bufs.items():
@@ -610,9 +633,10 @@ def _severity(sev: int) -> str:
 class Recorder:
     """A recording stream and the loggers writing to it; `close()` flushes them all and ends the stream.
 
-    live: a viewer is listening (a gRPC sink), so batches are smaller and also sent every LIVE_FLUSH_S of wall
-    time; otherwise (a file) batches are FILE_BATCH rows, which keeps the chunk count (and the footer's memory)
-    low. Keyword arguments of the logger factories override these.
+    live: a viewer is listening (a gRPC sink), so batches are at most LIVE_BATCH rows; otherwise (a file) at most
+    FILE_BATCH. Either way a batch is sent once its oldest row is FLUSH_S of wall time or FLUSH_SIM_S of sim time
+    old (TELEMETRY_FLUSH_SIM_S for telemetry), so what a kill -9 loses is bounded. Keyword arguments of the
+    logger factories override these.
     """
 
     def __init__(self, rec: rr.RecordingStream, live: bool = False) -> None:
@@ -621,8 +645,8 @@ class Recorder:
         self.loggers: list[_Batched] = []
         self.closed = False
 
-    def _policy(self, kw: dict, capacity: int) -> dict:
-        d = {"capacity": LIVE_BATCH if self.live else capacity, "flush_s": LIVE_FLUSH_S if self.live else None}
+    def _policy(self, kw: dict, capacity: int, flush_sim_s: float = FLUSH_SIM_S) -> dict:
+        d = {"capacity": LIVE_BATCH if self.live else capacity, "flush_s": FLUSH_S, "flush_sim_s": flush_sim_s}
         return {**d, **kw}
 
     def add(self, logger: _Batched) -> _Batched:
@@ -636,7 +660,7 @@ class Recorder:
         return self.add(ControlLogger(self.rec, n_links, **self._policy(kw, FILE_BATCH)))  # type: ignore[return-value]
 
     def telemetry(self, n_links: int = 2, **kw: object) -> TelemetryLogger:
-        return self.add(TelemetryLogger(self.rec, n_links, **self._policy(kw, 200)))  # type: ignore[return-value]
+        return self.add(TelemetryLogger(self.rec, n_links, **self._policy(kw, 200, TELEMETRY_FLUSH_SIM_S)))  # type: ignore[return-value]
 
     def close(self) -> None:
         """Flush every logger, then disconnect the stream (on a file sink this writes the RRD footer). Idempotent."""

@@ -1,14 +1,21 @@
-"""After kill -9 of the fcu, its .tlog and .rrd written so far are readable; the .tlog up to the last second."""
+"""After kill -9 of the fcu, the plant or gcs, the .tlog and .rrd written so far are readable to the last second."""
 
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
-from hardproc import fly_until, procs, sim_time  # noqa: F401
+from hardproc import fly_until, procs, sim_time, wait_line  # noqa: F401
 from pymavlink import mavutil
 from rerun.chunk import RrdReader
+from rrdread import read_rows
+from wireproc import free_ports
 
+from gcs.viewer import rerun_exe
 from plant import rrlog
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -45,17 +52,105 @@ def test_fcu_killed_its_tlog_is_readable_to_the_last_second(procs, tmp_path):  #
     print(f"fcu killed at t={t_kill:.2f} s: tlog to {last_ms / 1000:.2f} s, rrd {n} rows ({n * 0.0025:.2f} s)")
 
 
-@pytest.mark.xfail(strict=True, reason="rrlog batches FILE_BATCH rows (5 s simulated) per file write: a kill -9 "
-                   "loses up to the last batch; needs a wall-clock flush for file sinks (plant/rrlog.py)")
+def _rrd_last_s(path, entity: str) -> float:
+    """The last sim time (s) of entity's rows in a recording (footerless: streamed chunk by chunk); -1 if none."""
+    rows, _, _ = read_rows(path)
+    return float(rows[entity].t_ns[-1]) * 1e-9 if entity in rows else -1.0
+
+
 @pytest.mark.filterwarnings("ignore:RRD file has no footer")
-def test_fcu_killed_its_rrd_is_readable_to_the_last_second(procs, tmp_path):  # noqa: F811
-    rrd = tmp_path / "fcu.rrd"
-    procs.plant("--speed", "1")
-    fcu, _ = procs.fcu("--rrd", str(rrd), "--rrd-no-footer")
+@pytest.mark.parametrize("victim", ["fcu", "plant"])
+def test_killed_process_rrd_is_readable_to_the_last_second(procs, tmp_path, victim):  # noqa: F811
+    # GIVEN plant and fcu at real time, the victim recording to a footerless .rrd (as under gcs)
+    rrd = tmp_path / f"{victim}.rrd"
+    rec = ("--rrd", str(rrd), "--rrd-no-footer")
+    plant, _ = procs.plant("--speed", "1", *(rec if victim == "plant" else ()))
+    fcu, _ = procs.fcu(*(rec if victim == "fcu" else ()))
     with procs.vehicle() as v:
-        fly_until(v, 8.0)
+        fly_until(v, 6.0)
         t_kill = sim_time(v)
-        procs.kill9(fcu)
-    n = sum(ch.num_rows for ch in RrdReader(str(rrd)).stream()
-            if ch.entity_path == rrlog.euler_path("roll", rrlog.CMD) and not ch.is_static)
-    assert n * 0.0025 >= t_kill - 1.0, (n, t_kill)
+        # WHEN it is killed with SIGKILL
+        procs.kill9(fcu if victim == "fcu" else plant)
+    # THEN rerun reads its recording to within a second of the kill (a batch is flushed once its oldest row is
+    # FLUSH_S wall / FLUSH_SIM_S sim old, and rr.flush puts it in the file descriptor, which survives the process)
+    entity = rrlog.euler_path("roll", rrlog.CMD if victim == "fcu" else rrlog.TRUE)
+    last = _rrd_last_s(rrd, entity)
+    print(f"{victim} killed at t={t_kill:.2f} s: its rrd holds {entity} to {last:.2f} s "
+          f"({t_kill - last:.2f} s lost)")
+    assert last >= t_kill - 1.0, (last, t_kill)
+
+
+def _children(pid: int) -> list[int]:
+    with open(f"/proc/{pid}/task/{pid}/children") as f:
+        return [int(c) for c in f.read().split()]
+
+
+def _running(pid: int) -> bool:
+    """Whether pid is alive and not a zombie (an orphan's zombie may linger if init does not reap it)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.fixture
+def gcs_run(tmp_path):
+    """`gcs sitl` and, once known, its children: every one stopped by PID in teardown."""
+    run: dict = {"pids": []}
+    yield run
+    for pid in reversed(run["pids"]):
+        if _running(pid):
+            os.kill(pid, signal.SIGKILL)
+    if "proc" in run and run["proc"].poll() is None:
+        run["proc"].kill()
+        run["proc"].wait(10)
+
+
+@pytest.mark.filterwarnings("ignore:RRD file has no footer")
+def test_gcs_killed_its_parts_and_tlog_are_readable_to_the_last_second(gcs_run, tmp_path):
+    # GIVEN `gcs sitl --rrd F --tlog T` flying at real time (plant and fcu write their parts, gcs its telemetry)
+    rrd, tlog, out = tmp_path / "run.rrd", tmp_path / "run.tlog", tmp_path / "gcs.log"
+    hil_p, gcs_p, api, api_remote, gcs_remote = free_ports(5)
+    cmd = [sys.executable, "-m", "gcs", "sitl", "--speed", "1", "--rrd", str(rrd), "--tlog", str(tlog),
+           "--hil-port", str(hil_p), "--gcs-port", str(gcs_p), "--api-port", str(api), "--api-remote",
+           str(api_remote), "--gcs-remote", str(gcs_remote)]
+    gcs = subprocess.Popen(cmd, stdout=open(out, "w"), stderr=subprocess.STDOUT)
+    gcs_run["proc"] = gcs
+    gcs_run["pids"] = [gcs.pid]
+    assert wait_line(out, r"vehicle 1 up", 90.0) is not None, out.read_text()
+    gcs_run["pids"] += _children(gcs.pid)
+    # AND it told the user at start how to merge the parts should it be killed
+    assert "rerun rrd merge --continue-on-error" in out.read_text()
+    parts = [rrd.with_name(f"run.{p}.rrd") for p in ("plant", "fcu", "gcs")]
+    while _tlog_last_ms(tlog) < 5000:
+        assert gcs.poll() is None, out.read_text()
+        time.sleep(0.2)
+    # WHEN gcs is killed with SIGKILL (no merge, no clean-up of its own)
+    t_before = _tlog_last_ms(tlog) * 1e-3
+    os.kill(gcs.pid, signal.SIGKILL)
+    gcs.wait(10)
+    # THEN plant and fcu got SIGTERM from the kernel (PR_SET_PDEATHSIG) and stopped, closing their parts
+    for pid in gcs_run["pids"][1:]:
+        end = time.monotonic() + 20.0
+        while _running(pid):
+            assert time.monotonic() < end, f"child {pid} still running after gcs was killed"
+            time.sleep(0.05)
+    t_end = _rrd_last_s(parts[0], rrlog.euler_path("roll", rrlog.TRUE))    # the plant's last step: the kill
+    assert t_before <= t_end < t_before + 2.0, (t_before, t_end)
+    # AND every part and the .tlog read back to within a second of the kill; gcs' part has its telemetry
+    got = {"tlog": _tlog_last_ms(tlog) * 1e-3,
+           "fcu part": _rrd_last_s(parts[1], rrlog.euler_path("roll", rrlog.CMD)),
+           "gcs part": _rrd_last_s(parts[2], rrlog.euler_path("roll", rrlog.MAV))}
+    print(f"gcs killed at t={t_end:.2f} s: " + ", ".join(f"{k} to {v:.2f} s ({t_end - v:.2f} s lost)"
+                                                          for k, v in got.items()))
+    for k, v in got.items():
+        assert v >= t_end - 1.0, (k, v, t_end)
+    # AND what the user gets: the unmerged parts merge with `rerun rrd merge` into one readable file
+    merged = tmp_path / "merged.rrd"
+    r = subprocess.run([rerun_exe(), "rrd", "merge", "--continue-on-error", *map(str, parts), "-o", str(merged)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    rows, _, _ = read_rows(merged)
+    for e in (rrlog.euler_path("roll", leaf) for leaf in (rrlog.TRUE, rrlog.CMD, rrlog.MAV)):
+        assert rows[e].t_ns.size > 0, e

@@ -241,6 +241,33 @@ def test_buffers_stay_bounded(tmp_path: Path, model, rng) -> None:
     assert tl.rows_sent == 2537
 
 
+def test_a_batch_is_sent_once_its_oldest_row_is_too_old(tmp_path: Path, model, rng) -> None:
+    # GIVEN a recorder's truth logger writing a file (FILE_BATCH rows, FLUSH_S wall, FLUSH_SIM_S sim) on a clock
+    # we move by hand
+    now = [0.0]
+    r = rrlog.open_recorder("test-age", rrd=tmp_path / "a.rrd", on_exit=False)
+    tl = r.truth(model, clock=lambda: now[0])
+    x = random_states(model, rng, 1)[0]
+    per_s = round(1e6 / DT_US)
+    # WHEN steps come faster than real time (--speed max: the wall clock stands still)
+    for k in range(per_s):
+        tl.log_step(k * DT_US, x)
+    # THEN nothing is sent until the oldest row is FLUSH_SIM_S of sim time old, then the batch is
+    assert rrlog.FLUSH_SIM_S == 1.0 and rrlog.FILE_BATCH > per_s
+    assert tl.rows_sent == 0
+    tl.log_step(per_s * DT_US, x)
+    assert tl.rows_sent == per_s + 1
+    # WHEN steps come slower than real time: THEN a batch waits at most FLUSH_S of wall time
+    tl.log_step((per_s + 1) * DT_US, x)
+    now[0] += rrlog.FLUSH_S - 1e-3
+    tl.log_step((per_s + 2) * DT_US, x)
+    assert tl.rows_sent == per_s + 1
+    now[0] += 2e-3
+    tl.log_step((per_s + 3) * DT_US, x)
+    assert tl.rows_sent == per_s + 4
+    r.close()
+
+
 def test_rrd_verify_passes(tmp_path: Path, model, rng) -> None:
     path = tmp_path / "v.rrd"
     record_truth(path, model, random_states(model, rng, 50))
