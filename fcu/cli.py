@@ -13,7 +13,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
 from fcu import controller as ctl
-from fcu import scenarios, signing
+from fcu import kernels, scenarios, signing
 from fcu.ground import Ground, Out, Telemetry
 from fcu.params import gains_from_params
 from fcu.tlog import TlogWriter
@@ -172,6 +172,7 @@ class FcuProcess:
         self.last_answer = b""
         self.load = 0.0
         self.t_us = 0
+        self.fallbacks: list[dict[str, object]] = []   # every NN switch-off: sim time, reason code and text
 
     def log(self, text: str) -> None:
         print(f"fcu: {text}", flush=True)
@@ -264,6 +265,8 @@ class FcuProcess:
         c0 = time.perf_counter()
         out, diag = self.controller.step(core, target)
         self.load = (time.perf_counter() - c0) / ctl.DT
+        if diag.fallback_tripped:
+            self._on_fallback(meas.time_us, diag.fallback_reason, diag.fallback_text)
         omega_c, tau_c = (out.omega_c, out.tau_c) if g.armed else (np.zeros(4), np.zeros(self.model.n_links))
         if self.ctl_log is not None:
             self.ctl_log.log_step(meas.time_us, diag.euler_c, diag.Omega_c, target.q, tau_c, omega_c,
@@ -291,6 +294,20 @@ class FcuProcess:
         gl.send(reply, gl.targets(now, pt))
         for x in self.glinks:
             x.send(every, x.targets(now, pt))
+
+    def _on_fallback(self, t_us: int, reason: int, text: str) -> None:
+        """The control core switched the NN off on this step (latched): say so on every ground link and here.
+
+        Non-finite NN output is CRITICAL; a supervisor trip (sigma growing, weights at bound, attitude error) a
+        WARNING: the baseline sliding-mode law flies on either way.
+        """
+        critical = reason == kernels.FB_NONFINITE
+        sev = mavlink2.MAV_SEVERITY_CRITICAL if critical else mavlink2.MAV_SEVERITY_WARNING
+        self.fallbacks.append({"t_s": t_us * 1e-6, "reason": reason, "text": text})
+        self._announce(text, sev, time.monotonic())
+        if self.ground.events and self.ground.events[-1] == text:
+            self.ground.events.pop()             # logged here, with the time, not again by poll_ground
+        self.log(f"t={t_us * 1e-6:.3f} s: {text} ({'CRITICAL' if critical else 'WARNING'})")
 
     def _on_plant_lost(self, now: float, silence: float) -> None:
         """The plant went silent: say so (CRITICAL, heartbeat CRITICAL), command safe outputs, level hold.
@@ -346,7 +363,8 @@ class FcuProcess:
                 f"rejected={st.rejected + self.hil.counters.bad_frames}  mode={self.ground.main_mode}  "
                 f"armed={int(self.ground.armed)}  refused cmd/target/param={c.refused_commands}/"
                 f"{c.refused_targets}/{c.refused_params + c.unknown_params}  other_system={c.other_system}  "
-                f"load={self.load:.2f}  bad ground frames={sum(gl.link.counters.bad_frames for gl in self.glinks)}"
+                f"load={self.load:.2f}  nn_fallbacks={len(self.fallbacks)}  "
+                f"bad ground frames={sum(gl.link.counters.bad_frames for gl in self.glinks)}"
                 + ("  STALLED" if self.stalled else ""))
 
     def run(self) -> int:
@@ -385,7 +403,7 @@ class FcuProcess:
         summary = {"process": "fcu", "system": self.sysid, "sim_time_s": self.t_us * 1e-6, "wall_s": wall,
                    **asdict(self.stats), "bad_frames": self.hil.counters.bad_frames,
                    "ground": asdict(self.ground.counters), "hil_link": asdict(self.hil.counters),
-                   "signed": self.signed,
+                   "signed": self.signed, "nn_fallbacks": len(self.fallbacks), "nn_fallback_events": self.fallbacks,
                    "ground_links": {gl.name: {**asdict(gl.link.counters),
                                               "signing": asdict(signing.counters(gl.link.mav))}
                                     for gl in self.glinks}}
