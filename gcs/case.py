@@ -131,8 +131,11 @@ def _run(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add `gcs case`."""
-    p = sub.add_parser("case", help="fly thesis case N (1-7, payload) over the wire: plant + fcu processes")
-    p.add_argument("case", help="1..7 or payload")
+    p = sub.add_parser("case", help="fly thesis case N (1-7, payload) over the wire: plant + fcu processes",
+                       description="Fly one of the thesis' cases with each of its controllers over the wire (plant "
+                                   "and fcu processes in lockstep over UDP MAVLink 2), and print the attitude RMS "
+                                   "beside the thesis' Tables 4.7/4.8, the step counts and the trajectory files.")
+    p.add_argument("case", help="the case: 1..7 or payload")
     p.add_argument("--speed", default="max", help="plant speed: max (default), 1 or N")
     p.add_argument("--json", default=None, help="write the results as JSON (gcs reproduce's shape + transport)")
     p.add_argument("--out", default=None, help="directory for trajectories, summaries and logs (default: temp)")

@@ -194,31 +194,53 @@ def add_connection_flags(p: argparse.ArgumentParser) -> None:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the vehicle commands."""
-    p = sub.add_parser("send-attitude", help="set the attitude target (degrees, MAVLink convention)")
-    p.add_argument("roll", type=float)
-    p.add_argument("pitch", type=float)
-    p.add_argument("yaw", type=float)
+    p = sub.add_parser("send-attitude", help="set the attitude target (degrees, MAVLink convention)",
+                       description="Send SET_ATTITUDE_TARGET to a running fcu and wait until its ATTITUDE_TARGET "
+                                   "shows it. Angles in degrees, MAVLink convention (roll right wing down +, pitch "
+                                   "nose up +, yaw clockwise from above +). The target holds until the next one.")
+    p.add_argument("roll", type=float, help="roll target (deg, right wing down +)")
+    p.add_argument("pitch", type=float, help="pitch target (deg, nose up +)")
+    p.add_argument("yaw", type=float, help="yaw target (deg, clockwise from above +)")
     p.add_argument("--thrust", type=float, default=None,
                    help="collective thrust as a fraction of the maximum (hover ~0.34); default: hold altitude")
     p.set_defaults(func=_send_attitude)
-    p = sub.add_parser("send-joints", help="set the arm joint targets (degrees; +Q1 swings the arm left)")
-    p.add_argument("q1", type=float)
-    p.add_argument("q2", type=float)
+    p = sub.add_parser("send-joints", help="set the arm joint targets (degrees; +Q1 swings the arm left)",
+                       description="Send the arm's joint targets (MAV_CMD_DO_SET_ACTUATOR) to a running fcu and "
+                                   "print its COMMAND_ACK.")
+    p.add_argument("q1", type=float, help="joint 1 target (deg; + swings the arm left)")
+    p.add_argument("q2", type=float, help="joint 2 target (deg)")
     p.set_defaults(func=_send_joints)
-    sub.add_parser("arm", help="arm the vehicle").set_defaults(func=_arm)
-    p = sub.add_parser("disarm", help="disarm (in flight only with --force)")
+    sub.add_parser("arm", help="arm the vehicle",
+                   description="Arm the vehicle (MAV_CMD_COMPONENT_ARM_DISARM) and print the fcu's COMMAND_ACK."
+                   ).set_defaults(func=_arm)
+    p = sub.add_parser("disarm", help="disarm (in flight only with --force)",
+                       description="Disarm the vehicle: rotors and joints stop. Refused in flight unless --force "
+                                   "(the vehicle then falls).")
     p.add_argument("--force", action="store_true", help="disarm in flight (PX4's force value 21196)")
     p.set_defaults(func=_disarm)
-    p = sub.add_parser("mode", help="flight mode: stabilized (holds the last target) or offboard (PX4 rules)")
-    p.add_argument("mode", choices=("stabilized", "offboard"))
+    p = sub.add_parser("mode", help="flight mode: stabilized (holds the last target) or offboard (PX4 rules)",
+                       description="Set the flight mode (MAV_CMD_DO_SET_MODE). stabilized: the fcu holds the last "
+                                   "target it was sent. offboard: as in PX4, targets must keep coming; when they "
+                                   "stop for COM_OF_LOSS_T the fcu falls back to level hold.")
+    p.add_argument("mode", choices=("stabilized", "offboard"), help="the mode to switch to")
     p.set_defaults(func=_mode)
-    sub.add_parser("grab", help="close the gripper on the payload").set_defaults(func=_gripper)
-    sub.add_parser("release", help="open the gripper").set_defaults(func=_gripper)
-    p = sub.add_parser("param", help="parameters: list | get NAME | set NAME VALUE | save FILE | load FILE")
-    p.add_argument("action", choices=("list", "get", "set", "save", "load"))
-    p.add_argument("args", nargs="*")
+    sub.add_parser("grab", help="close the gripper on the payload",
+                   description="Close the gripper (MAV_CMD_DO_GRIPPER): the payload at the end effector is held "
+                               "from now on.").set_defaults(func=_gripper)
+    sub.add_parser("release", help="open the gripper",
+                   description="Open the gripper (MAV_CMD_DO_GRIPPER): a held payload is let go."
+                   ).set_defaults(func=_gripper)
+    p = sub.add_parser("param", help="parameters: list | get NAME | set NAME VALUE | save FILE | load FILE",
+                       description="Read and write the fcu's parameters over the MAVLink parameter protocol. list: "
+                                   "every parameter; get NAME; set NAME VALUE (refused outside its min/max, the "
+                                   "value in force is printed); save FILE / load FILE: a QGroundControl-style "
+                                   "parameter file.")
+    p.add_argument("action", choices=("list", "get", "set", "save", "load"), help="what to do")
+    p.add_argument("args", nargs="*", help="NAME, NAME VALUE or FILE, as the action needs")
     p.set_defaults(func=_param)
-    p = sub.add_parser("watch", help="live telemetry in the terminal (and the rerun viewer with --rerun)")
+    p = sub.add_parser("watch", help="live telemetry in the terminal (and the rerun viewer with --rerun)",
+                       description="Print a running fcu's attitude, altitude, mode and STATUSTEXTs as they come; "
+                                   "with --rerun (or --rrd/--connect/--web) also log its streams into rerun.")
     p.add_argument("--rerun", action="store_true", help="also stream it into rerun: the native viewer unless "
                    "--connect/--rrd/--web say where (use the run's --recording-id to join a `gcs sitl` recording)")
     p.add_argument("--seconds", type=float, default=None, help="stop after this many seconds")

@@ -216,9 +216,13 @@ def _run(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add `gcs sitl`."""
-    p = sub.add_parser("sitl", help="start plant + fcu and keep them up for other tools (Ctrl-C stops both)")
+    p = sub.add_parser("sitl", help="start plant + fcu and keep them up for other tools (Ctrl-C stops both)",
+                       description="Start the plant and the fcu as processes in lockstep and keep them flying "
+                                   "(hovering at 10 m, or disarmed on the ground) until Ctrl-C, for other tools: "
+                                   "QGroundControl on UDP 14550, MAVProxy on the ground-tool port, MAVSDK and "
+                                   "the gcs commands on the API port. If gcs is killed, plant and fcu stop too.")
     add_pair_flags(p)
-    p.add_argument("--speed", default="1", help="1 (real time, default), N or max")
+    p.add_argument("--speed", default="1", help="plant speed: 1 (real time, default), N (N x real time) or max")
     p.add_argument("--on-ground", action="store_true", help="start disarmed on the ground")
     p.add_argument("--tlog", metavar="FILE", help="the fcu records all its MAVLink traffic to this .tlog")
     from gcs.client import add_signing_flag
