@@ -265,18 +265,19 @@ class FcuProcess:
         c0 = time.perf_counter()
         out, diag = self.controller.step(core, target)
         self.load = (time.perf_counter() - c0) / ctl.DT
-        if diag.fallback_tripped:
-            self._on_fallback(meas.time_us, diag.fallback_reason, diag.fallback_text)
         omega_c, tau_c = (out.omega_c, out.tau_c) if g.armed else (np.zeros(4), np.zeros(self.model.n_links))
-        if self.ctl_log is not None:
-            self.ctl_log.log_step(meas.time_us, diag.euler_c, diag.Omega_c, target.q, tau_c, omega_c,
-                                  diag.nn_delta, diag.sigma1, diag.sigma2, self.load)
         controls = hil.encode_controls(omega_c, tau_c, out.gripper)
         self.last_answer = hil.encode_controls_msg(self.hil.mav, meas.time_us, controls, g.armed)
         self.last_t = meas.time_us
         self.t_us = meas.time_us
         self.hil.send(self.last_answer, self.paired)
         self.stats.steps += 1
+        # the answer is out: what follows overlaps with the plant's step, off the lockstep's critical path
+        if diag.fallback_tripped:
+            self._on_fallback(meas.time_us, diag.fallback_reason, diag.fallback_text)
+        if self.ctl_log is not None:
+            self.ctl_log.log_step(meas.time_us, diag.euler_c, diag.Omega_c, target.q, tau_c, omega_c,
+                                  diag.nn_delta, diag.sigma1, diag.sigma2, self.load)
         tel = Telemetry(meas.time_us, meas, euler_from_quat(core.quat), omega_c, tau_c, diag.nn_delta, self.load)
         msgs = g.streams(tel)
         if msgs:

@@ -127,6 +127,7 @@ class PlantProcess:
         self.stop = Stop()
         self.t_warm: float | None = None
         self.exit_code = 0                  # 3: the physics diverged (reported, not a traceback)
+        self._unrecorded: tuple | None = None   # (t_us, x_k, controls, holding) not yet written
         self.t_start = time.monotonic()
         self.rr = rrlog.recorder_from_args(args)         # after Stop: its SIGTERM/SIGINT handlers stay
         self.truth = self.rr.truth(model) if self.rr else None
@@ -162,12 +163,18 @@ class PlantProcess:
                 return True
         return False
 
-    def exchange(self, data: bytes, t_us: int) -> np.ndarray | None:
-        """Send step t_us's datagram until its answer comes; the answer's controls, or None on stop."""
+    def exchange(self, data: bytes, t_us: int, while_waiting=None) -> np.ndarray | None:
+        """Send step t_us's datagram until its answer comes; the answer's controls, or None on stop.
+
+        while_waiting: called once right after the first send, while the fcu computes (the recording of the
+        previous step goes there: off the lockstep's critical path).
+        """
         link, st = self.link, self.stats
         resend = self.args.resend_ms * 1e-3
         stall = self.args.stall_ms * 1e-3
         link.send(data, self.peer)
+        if while_waiting is not None:
+            while_waiting()
         sent = time.monotonic()
         while True:
             now = time.monotonic()
@@ -250,11 +257,9 @@ class PlantProcess:
                 elif lag < -0.25:                       # fell behind (a stall): pace from here on
                     t0, base_us = time.monotonic(), t_us
             meas = core.measurement()
-            controls = self.exchange(hil.encode_measurement(self.link.mav, meas), t_us)
+            controls = self.exchange(hil.encode_measurement(self.link.mav, meas), t_us, self._record)
             if controls is None:
                 break
-            if self.writer is not None:
-                self.writer.append(t_us, core.x, controls)
             was_contact = core.contact
             x_k = core.x                                # advance() rebinds core.x: x_k stays the state at t_k
             try:
@@ -262,10 +267,9 @@ class PlantProcess:
             except dynamics.Diverged as exc:
                 self.log(f"CRITICAL at t={t_us * 1e-6:.4f} s: {exc}; stopping (state before the step kept)")
                 self.exit_code = 3
+                self._unrecorded = (t_us, x_k, controls, core.holding)
                 break
-            if self.truth is not None:
-                delta = core.scenario.delta
-                self.truth.log_step(t_us, x_k, None if delta is None else delta(t_us * 1e-6), core.holding)
+            self._unrecorded = (t_us, x_k, controls, core.holding)
             if core.counters.steps == WARM_STEPS:
                 self.t_warm = time.monotonic()
             if core.contact != was_contact:
@@ -274,7 +278,20 @@ class PlantProcess:
             if now >= next_status:
                 self.log(self.status(now - t0))
                 next_status = now + status_s
+        self._record()
         return self.finish(time.monotonic() - t0)
+
+    def _record(self) -> None:
+        """Write the last completed step to the trajectory file and the recording (called while the fcu works)."""
+        if self._unrecorded is None:
+            return
+        t_us, x_k, controls, holding = self._unrecorded
+        self._unrecorded = None
+        if self.writer is not None:
+            self.writer.append(t_us, x_k, controls)
+        if self.truth is not None:
+            delta = self.core.scenario.delta
+            self.truth.log_step(t_us, x_k, None if delta is None else delta(t_us * 1e-6), holding)
 
     def finish(self, wall: float) -> int:
         steady = 0.0

@@ -171,9 +171,10 @@ def measure(x: np.ndarray, time_us: int, n_links: int, accel_B: np.ndarray | Non
 def encode_controls(omega_c: np.ndarray, tau_c: np.ndarray, gripper: bool) -> np.ndarray:
     """HIL_ACTUATOR_CONTROLS.controls (float32[16]): omega_c/OMEGA_MAX, tau_c/TAU_MAX, gripper."""
     c = np.zeros(N_CONTROLS, dtype=np.float32)
-    c[0:4] = np.clip(np.asarray(omega_c, dtype=float) / OMEGA_MAX, 0.0, 1.0)
+    # np.minimum/np.maximum: the values of np.clip (NaN passes through alike) at a third of its call cost
+    c[0:4] = np.minimum(np.maximum(np.asarray(omega_c, dtype=float) / OMEGA_MAX, 0.0), 1.0)
     n = len(tau_c)
-    c[4:4 + n] = np.clip(np.asarray(tau_c, dtype=float) / TAU_MAX, -1.0, 1.0)
+    c[4:4 + n] = np.minimum(np.maximum(np.asarray(tau_c, dtype=float) / TAU_MAX, -1.0), 1.0)
     c[GRIPPER_CHANNEL] = 1.0 if gripper else 0.0
     return c
 

@@ -13,6 +13,7 @@ from plant.hil import mav_link
 
 Address = tuple[str, int]
 MAX_DATAGRAM = 65535
+SPIN_PAUSE_S = 5e-6            # between two polls of a spinning receive (perf_counter is not a syscall)
 
 
 def _accepted(m: object) -> bool:
@@ -86,8 +87,13 @@ class Link:
             end = time.perf_counter() + min(spin, timeout if timeout is not None else spin)
             while got is None:
                 got = self._read(0.0)
-                if got is None and time.perf_counter() >= end:
-                    break
+                if got is None:
+                    now = time.perf_counter()
+                    if now >= end:
+                        break
+                    pause = now + SPIN_PAUSE_S        # poll the socket every few µs, not in a syscall storm
+                    while time.perf_counter() < pause:
+                        pass
             if got is None and timeout is not None:
                 timeout = max(0.0, timeout - spin)
         if got is None:
