@@ -17,6 +17,7 @@ is `fcu.controller`. Symbols (thesis frames: world z up, body z up):
 | u_arm | -Kp q~ - Kd q~_dot - Ki int q~ + zeta0 | N m | 3.32 |
 | sat | (2/pi) atan(sigma/eps), replaces sign() | - | Sec. 4.1 |
 | V3m, rho | 1/2 (sigma1'sigma1 + sigma2'sigma2), the measurable part of V3; d ln V3m / dt | -, 1/s | 3.46, 3.55 |
+| gap | ||varphi_raw - varphi_c||: the part of a step the command filter has yet to deliver | rad | - |
 
 Departures and approximations, each on purpose: sign() -> atan (Sec. 4.1, against chattering); I*_0 part ~ I0
 (Assumption 1) and no gyroscopic compensation (Assumption 2), as the thesis; the leakage term of Eq. (3.44) is
@@ -40,8 +41,8 @@ G_EPS, G_TAUF = 18, 19
 G_NN_EN, G_GW, G_GV, G_KAPPA, G_WMAX, G_VMAX = 20, 21, 22, 23, 24, 25
 G_ALT_HOLD, G_COS_MIN, G_KPZ, G_KPVZ, G_KIVZ, G_VZMAX, G_ACCMAX = 26, 27, 28, 29, 30, 31, 32
 G_QMAX = 33
-G_SUP_EN, G_SUP_SMIN, G_SUP_RATE, G_SUP_TAU, G_SUP_WFRAC, G_SUP_EMAX = 34, 35, 36, 37, 38, 39
-G_ARM = 40                    # then Kp(n), Ki(n), Kd(n), zeta0(n)
+G_SUP_EN, G_SUP_SMIN, G_SUP_RATE, G_SUP_TAU, G_SUP_WFRAC, G_SUP_EMAX, G_SUP_VSTEP = 34, 35, 36, 37, 38, 39, 40
+G_ARM = 41                    # then Kp(n), Ki(n), Kd(n), zeta0(n)
 
 # --- controller state vector --------------------------------------------------------------------------------
 S_INT_E1, S_INT_E2, S_PHIF, S_FINIT = 0, 3, 6, 9
@@ -107,7 +108,7 @@ def pack_gains(g) -> np.ndarray:  # noqa: ANN001 - fcu.params.Gains (circular im
     sup = g.nn.sup
     G[G_SUP_EN] = 1.0 if sup.enable else 0.0
     G[G_SUP_SMIN], G[G_SUP_RATE], G[G_SUP_TAU] = sup.V_min, sup.rate, sup.tau
-    G[G_SUP_WFRAC], G[G_SUP_EMAX] = sup.w_frac, sup.e_max
+    G[G_SUP_WFRAC], G[G_SUP_EMAX], G[G_SUP_VSTEP] = sup.w_frac, sup.e_max, sup.v_step
     for k, a in enumerate((g.arm.Kp, g.arm.Ki, g.arm.Kd, g.arm.zeta0)):
         G[G_ARM + k * n:G_ARM + (k + 1) * n] = a
     G.setflags(write=False)
@@ -185,22 +186,41 @@ def _mtv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def supervise(G, dt, x, e1, sigma1, sigma2, diag) -> int:
+def supervise(G, dt, x, e1, sigma1, sigma2, diag, gap=0.0) -> int:
     """The supervisor of the adaptive term: the reason to switch it off this step (FB_*), or FB_NONE.
 
     Runs while the NN flies (enabled, not fallen back). V3m = 1/2 (sigma1' sigma1 + sigma2' sigma2) is the
     measurable part of the Lyapunov function V3 of Eq. (3.46); Theorem 3.45 (Eq. 3.55) promises V3_dot <= -2 mu V3
     + c1, so V3m decays to the residual set D of Eq. (3.56). Its growth rate rho = d ln V3m / dt is estimated by a
     dirty derivative, rho = (ln V3m - L) / tau with L = ln V3m low-passed over tau (exact discretisation).
+    gap = ||varphi_raw - varphi_c|| (rad) is the part of a ground step the command filter has yet to deliver
+    (tau_f ||varphi_c_dot||; 0 for unfiltered commands, e.g. the thesis' phi1): the command's own motion.
 
     The rule (thresholds are parameters, NN_SUP_*; the evidence is in `tests/test_supervisor.py`):
-    - FB_GROWTH: V3m > V_min and rho > rate. V3m far outside what any thesis case reaches (<= 9.5, the 6 deg
-      initial pitch step of phi1 in cases 4-5 and payload, where rho < 1/s) and still growing fast: the
+    - FB_GROWTH: V3m > V_min + v_step gap and rho > rate. V3m far outside what any thesis case reaches (<= 9.5, the
+      6 deg initial pitch step of phi1 in cases 4-5 and payload, where rho < 1/s) and still growing fast: the
       guarantee of Eq. (3.55) has failed, so its assumptions (Assumption 1 I* ~ I0, Assumption 4) do not hold.
+      The floor rises with the pending step because Eq. (3.55) leaves out the command: a filtered step makes
+      Omega_c jump by gap / tau_f, the rotors saturate (a yaw step takes most of the mixer), the inner integral
+      winds up and sigma2 grows while the loops catch up - nothing the NN did. Evidence, in-process (NN on,
+      supervisor off): the `gcs demo` profile ("demo" scenario) reaches V3m 53.5 after its 24 s step (yaw 30 -> 0
+      and roll 5 -> 0 deg, arm home, release; 72 % of the steps saturated), the baseline alone 36.0; the excess
+      (V3m - V_min) / gap over growing steps is <= 226 /rad with the NN (76 baseline), so v_step = 500 /rad.
+      Single 30 deg steps on one axis stay at V3m <= 3.3 (never near the floor). The stress cases fly phi1
+      (gap = 0): their trips are unchanged (stress-payload0 0.54 s at 7.9 deg, stress-10xd2 0.27 s at 6.0 deg,
+      stress-dstep2 5.09 s, just after its step; stress-dstep max V3m 9.45, no trip).
+      Rejected on the same evidence: judging the NN's own power into 1/2|sigma2|^2, -sigma2' I0^-1 y (the NN
+      term of Eq. 3.47). It cannot tell the two apart: after the demo's 24 s step the NN first absorbs (power
+      < 0) and then, having learned from the wound-up sigma2, overshoots (power > 0, up to 1.05 of the growth
+      rate; |e1| 20 deg against the baseline's 10, recovering in 0.5 s), which is the same signature, at a
+      larger V3m, as stress-payload0's first cycle (0.92) - and in stress-10xd2 / -dstep2 the NN opposes the
+      growth (power < 0) while the vehicle is beyond both controllers.
     - FB_BOUND: max(||W||/W_M, ||V||/V_M) >= w_frac and rho > 0: the weights have run out of the ball of
       Assumption 4 while the error still grows (in the thesis' cases the norms stay near 0.1 of the bound).
-    - FB_ATTITUDE: ||e1|| > e_max: a backstop well below 30 deg (the thesis' cases stay within 6 deg); it does not
-      prove the NN is at fault, it hands the vehicle back to the baseline outside the validated envelope.
+    - FB_ATTITUDE: ||e1|| > e_max + gap: a backstop well below 30 deg (the thesis' cases stay within 6 deg); it
+      does not prove the NN is at fault, it hands the vehicle back to the baseline outside the validated
+      envelope. The pending step is allowed on top, for the same reason (the demo's 24 s step: ||e1|| - gap
+      <= 9.8 deg with the NN on, though ||e1|| reaches 20 deg).
     x is the step's new state (its S_SUP_* entries are advanced here); the caller latches the switch-off: the
     baseline flies from this step on, its integrals continue, the weights stay frozen where they were.
     """
@@ -217,13 +237,13 @@ def supervise(G, dt, x, e1, sigma1, sigma2, diag) -> int:
     diag[D_SUP_RATE] = rho
     if G[G_SUP_EN] < 0.5:
         return FB_NONE
-    if V3m > G[G_SUP_SMIN] and rho > G[G_SUP_RATE]:
+    if V3m > G[G_SUP_SMIN] + G[G_SUP_VSTEP] * gap and rho > G[G_SUP_RATE]:
         return FB_GROWTH
     wf = max(math.sqrt(np.sum(x[S_W:S_W + 12] ** 2)) / G[G_WMAX],
              math.sqrt(np.sum(x[S_V:S_V + 21] ** 2)) / G[G_VMAX])
     if wf >= G[G_SUP_WFRAC] and rho > 0.0:
         return FB_BOUND
-    if math.sqrt(np.sum(e1 * e1)) > G[G_SUP_EMAX]:
+    if math.sqrt(np.sum(e1 * e1)) > G[G_SUP_EMAX] + gap:
         return FB_ATTITUDE
     return FB_NONE
 
@@ -359,7 +379,10 @@ def control_kernel(G, V0, I6, R0, p, rotor, tau_max, I0, I0inv, m_total, grav, d
         s_out[S_SUP_INIT] = 0.0
     trip = FB_NONE
     if enable and s_out[S_FALLBACK] < 0.5 and nonfinite == 0.0:
-        trip = supervise(G, dt, s_out, e1, sigma1, sigma2, diag)
+        gap = 0.0                                         # what the command filter has yet to deliver
+        if filtered:
+            gap = math.sqrt(dfil[0] * dfil[0] + dfil[1] * dfil[1] + dfil[2] * dfil[2])
+        trip = supervise(G, dt, s_out, e1, sigma1, sigma2, diag, gap)
         if trip != FB_NONE:                               # latched: the baseline flies from this step on
             s_out[S_FALLBACK] = 1.0
             s_out[S_FB_REASON] = trip

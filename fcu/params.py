@@ -109,6 +109,8 @@ PARAMS: tuple[ParamDef, ...] = (
              "it", "3.42, Assumption 4"),
     ParamDef("NN_SUP_E_MAX", math.radians(15.0), 0.0, math.pi, "rad", "supervisor: attitude error |e1| that "
              "trips it (a backstop, well below 30 deg)", "3.9"),
+    ParamDef("NN_SUP_V_STEP", 500.0, 0.0, 1e5, "1/rad", "supervisor: V3m floor added per rad of a ground step the "
+             "command filter has yet to deliver", "3.46"),
 )
 
 #: V(0) = V0_SCALE * default_rng(NN_SEED).standard_normal((7, 3)) (spec/control.md). A constant, not a parameter,
@@ -188,6 +190,7 @@ class SupGains:
     tau: float = 0.1             # s, time constant of the rate estimate
     w_frac: float = 0.95         # weight norm / bound of the bound rule
     e_max: float = math.radians(15.0)   # rad, attitude backstop
+    v_step: float = 500.0        # 1/rad, V3m floor added per rad of command step still in the filter
 
 
 @dataclass(frozen=True, slots=True)
@@ -263,7 +266,7 @@ def gains_from_params(values: Mapping[str, float] | None = None) -> Gains:
                    v["SMC_EPS"], v["SMC_TAU_F"])
     arm = ArmGains(pair("ARM_KP"), pair("ARM_KI"), pair("ARM_KD"), pair("ARM_Z0"), v["ARM_QMAX"])
     sup = SupGains(v["NN_SUP_EN"] >= 0.5, v["NN_SUP_V_MIN"], v["NN_SUP_RATE"], v["NN_SUP_TAU"], v["NN_SUP_WFRAC"],
-                   v["NN_SUP_E_MAX"])
+                   v["NN_SUP_E_MAX"], v["NN_SUP_V_STEP"])
     nn = NNGains(v["NN_ENABLE"] >= 0.5, v["NN_GAMMA_W"], v["NN_GAMMA_V"], v["NN_KAPPA"], v["NN_WMAX"],
                  v["NN_VMAX"], int(v["NN_SEED"]), sup)
     alt = AltGains(v["ALT_HOLD"] >= 0.5, v["ALT_COS_MIN"], v["ALT_KP"], v["ALT_VEL_KP"], v["ALT_VEL_KI"],
@@ -288,7 +291,8 @@ def params_from_gains(g: Gains) -> dict[str, float]:
                NN_KAPPA=g.nn.kappa, NN_WMAX=g.nn.W_max, NN_VMAX=g.nn.V_max,
                NN_SEED=float(g.nn.seed))
     out.update(NN_SUP_EN=float(g.nn.sup.enable), NN_SUP_V_MIN=g.nn.sup.V_min, NN_SUP_RATE=g.nn.sup.rate,
-               NN_SUP_TAU=g.nn.sup.tau, NN_SUP_WFRAC=g.nn.sup.w_frac, NN_SUP_E_MAX=g.nn.sup.e_max)
+               NN_SUP_TAU=g.nn.sup.tau, NN_SUP_WFRAC=g.nn.sup.w_frac, NN_SUP_E_MAX=g.nn.sup.e_max,
+               NN_SUP_V_STEP=g.nn.sup.v_step)
     out.update(ALT_HOLD=float(g.alt.hold), ALT_COS_MIN=g.alt.cos_min, ALT_KP=g.alt.Kp_z, ALT_VEL_KP=g.alt.Kp_vz,
                ALT_VEL_KI=g.alt.Ki_vz, ALT_VZ_MAX=g.alt.vz_max, ALT_ACC_MAX=g.alt.acc_max)
     return {p.name: out[p.name] for p in PARAMS}

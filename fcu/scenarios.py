@@ -13,11 +13,17 @@ frame, radians, functions of the simulated time t = time_us * 1e-6 only, so ever
 | stress-10xd2 | phi1 | baseline, adaptive | 0.08 (as 4) | trim |
 | stress-dstep, stress-dstep2 | phi1 | baseline, adaptive | 0.05 (as 5) | trim |
 | stress-payload0 | phi1 | baseline, adaptive | 0.05 (as payload) | hold |
+| demo | ground steps (`DEMO_STEPS`) | adaptive, baseline | default (0.05) | hold |
 
 phi1 = 6 deg [sin t, cos t, sin t], unfiltered with its analytic derivatives (an initial 6 deg pitch step);
 phi2 = [6, 6, 0] deg for 8 s then [-6, -6, 0] deg for 8 s, repeating; phi3 = [10, 10, 0] deg; phi2 and phi3 go
 through the command filter (SMC_TAU_F). Joint commands (not given in the thesis): q1c = 30 deg sin(0.5 t),
 q2c = 20 deg sin(0.5 t).
+
+"demo" replays the `gcs demo` profile as the fcu receives it from a ground tool: step targets (attitude, joints,
+gripper) at given times, the attitude through the command filter, joint rates zero, altitude held; its plant
+half ("demo" in `plant.scenarios`) grasps the 0.3 kg payload when the gripper says so. `ground_steps` builds
+such a scenario from any step table (e.g. a single 30 deg step, for the supervisor's tests).
 """
 
 from __future__ import annotations
@@ -28,6 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from fcu.controller import Target
+from plant.frames import euler_from_quat, quat_from_euler
+from plant.hil import quat_from_mav
 
 A1 = math.radians(6.0)               # phi1 amplitude, rad
 A2 = math.radians(6.0)               # phi2 level, rad
@@ -57,6 +65,49 @@ def joint_command(t: float) -> tuple[np.ndarray, np.ndarray]:
     return np.array([Q1_AMP * s, Q2_AMP * s]), Q_RATE * np.array([Q1_AMP * c, Q2_AMP * c])
 
 
+#: One ground command: (sim time s, roll pitch yaw deg as a ground tool sends them (NED/FRD, aerospace) or None,
+#: joint targets deg or None, gripper held or None). None keeps what is in force.
+GroundStep = tuple[float, tuple[float, float, float] | None, tuple[float, float] | None, bool | None]
+
+#: The `gcs demo` profile (gcs.demo.PROFILE without the texts; a copy, since fcu does not import gcs: a test keeps
+#: the two equal). Its end is at DEMO_END_S.
+DEMO_STEPS: tuple[GroundStep, ...] = (
+    (1.0, (0.0, 0.0, 0.0), None, None),
+    (3.0, (10.0, 0.0, 0.0), None, None),
+    (7.0, (0.0, 10.0, 0.0), None, None),
+    (11.0, (0.0, 0.0, 30.0), None, None),
+    (15.0, (0.0, 0.0, 30.0), (30.0, 0.0), None),
+    (18.0, None, (30.0, 0.0), True),
+    (20.0, (5.0, 0.0, 30.0), (-30.0, 20.0), None),
+    (24.0, (0.0, 0.0, 0.0), (0.0, 0.0), False),
+)
+DEMO_END_S = 30.0
+
+
+def ground_euler(rpy_deg: tuple[float, float, float]) -> np.ndarray:
+    """The thesis-frame Euler target (rad) of a ground tool's roll, pitch, yaw (deg, NED/FRD), as fcu.ground."""
+    q_ned = quat_from_euler(*np.radians(rpy_deg))
+    return euler_from_quat(quat_from_mav(q_ned))
+
+
+def ground_targets(steps: tuple[GroundStep, ...], t: float) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The targets in force at t (s) after a table of ground steps: Euler (rad, thesis frame), joints (rad), grip.
+
+    Before the first step: level, the arm at q = 0, the gripper open (the fcu's start-up target).
+    """
+    euler, q, grip = np.zeros(3), np.zeros(2), False
+    for t_s, rpy, joints, g in steps:
+        if t < t_s:
+            break
+        if rpy is not None:
+            euler = ground_euler(rpy)
+        if joints is not None:
+            q = np.radians(joints)
+        if g is not None:
+            grip = g
+    return euler, q, grip
+
+
 @dataclass(frozen=True)
 class FlightScenario:
     """The command side of one scenario: profile, controllers it is flown with, NN gain, thrust mode."""
@@ -68,6 +119,7 @@ class FlightScenario:
     alt_hold: bool
     thesis_rms_deg: dict[str, float]      # controller -> the thesis' RMS (Tables 4.7, 4.8); empty beyond it
     gripper_s: tuple[float, float] | None = None    # gripper held over [a, b) s (the payload case)
+    steps: tuple[GroundStep, ...] = ()               # profile "ground": the ground commands it replays
 
     @property
     def filtered(self) -> bool:
@@ -85,11 +137,16 @@ class FlightScenario:
 
     def raw_command(self, time_us: int) -> np.ndarray:
         """The raw (unfiltered) Euler command at time_us (rad): what the score is taken against."""
+        if self.profile == "ground":
+            return ground_targets(self.steps, time_us * 1e-6)[0]
         return euler_command(self.profile, time_us * 1e-6)[0]
 
     def target(self, time_us: int) -> Target:
         """The controller's target at time_us (thesis frame, rad)."""
         t = time_us * 1e-6
+        if self.profile == "ground":
+            e, q, grip = ground_targets(self.steps, t)
+            return Target(euler=e, filtered=True, q=q, q_dot=np.zeros(q.size), gripper=grip)
         e, ed, edd = euler_command(self.profile, t)
         q, qd = joint_command(t)
         grip = self.gripper_s is not None and self.gripper_s[0] <= t < self.gripper_s[1]
@@ -113,7 +170,14 @@ SCENARIOS: dict[str, FlightScenario] = {
     "stress-dstep": FlightScenario("stress-dstep", "phi1", _BA, 0.05, False, {}),
     "stress-dstep2": FlightScenario("stress-dstep2", "phi1", _BA, 0.05, False, {}),
     "stress-payload0": FlightScenario("stress-payload0", "phi1", _BA, 0.05, True, {}),
+    # The `gcs demo` profile in-process (the NN gains at their defaults, as the demo flies them).
+    "demo": FlightScenario("demo", "ground", ("adaptive", "baseline"), None, True, {}, steps=DEMO_STEPS),
 }
+
+
+def ground_steps(name: str, steps: tuple[GroundStep, ...]) -> FlightScenario:
+    """A scenario replaying ground steps (altitude held, flown adaptive or baseline; plant half: "free")."""
+    return FlightScenario(name, "ground", ("adaptive", "baseline"), None, True, {}, steps=steps)
 
 #: The stress cases of the NN supervisor (not part of `gcs reproduce` by default).
 STRESS_CASES = ("stress-10xd2", "stress-dstep", "stress-dstep2", "stress-payload0")

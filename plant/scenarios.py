@@ -2,7 +2,8 @@
 
 Keyed by the same names as `fcu.scenarios` (the command profiles): "1".."7" (Tables 4.4-4.5) and "payload"
 (beyond the thesis: a 0.3 kg point mass held at the end effector from t = 5 s to 15 s, no additive Delta),
-"free" (nothing unknown: for flights from a ground tool), and the stress cases of the NN supervisor, far beyond
+"free" (nothing unknown: for flights from a ground tool), "demo" (the same, for the `gcs demo` profile flown
+in-process), and the stress cases of the NN supervisor, far beyond
 the thesis: "stress-10xd2" (10 Delta2), "stress-dstep" / "stress-dstep2" (Delta1 plus a step of [1, -1, 0.2] /
 [2, -2, 0.4] N m at 5 s) and "stress-payload0" (the 0.3 kg payload held from t = 0). The plant must not import
 fcu: the two halves meet only through the name.
@@ -92,6 +93,8 @@ SCENARIOS: dict[str, PlantScenario] = {
         "stress-payload0", f"{PAYLOAD_MASS_KG} kg point mass at the end effector from t = 0, no additive Delta",
         payload=PayloadSchedule(Payload(PAYLOAD_MASS_KG), ((0.0, math.inf),))),
     "free": PlantScenario("free", "nothing unknown; a gripper grasp picks up a 0.3 kg point mass",
+                          payload=PayloadSchedule(Payload(PAYLOAD_MASS_KG)), grasp_by_gripper=True),
+    "demo": PlantScenario("demo", "the gcs demo profile: nothing unknown; the gripper grasps a 0.3 kg point mass",
                           payload=PayloadSchedule(Payload(PAYLOAD_MASS_KG)), grasp_by_gripper=True),
 }
 

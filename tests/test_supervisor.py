@@ -27,14 +27,14 @@ def gains(**over: float) -> fp.Gains:
 
 
 def run_supervise(g: fp.Gains, sigma2_of_k, e1: np.ndarray | None = None, steps: int = 400,
-                  x: np.ndarray | None = None) -> tuple[list[int], list[float]]:
+                  x: np.ndarray | None = None, gap: float = 0.0) -> tuple[list[int], list[float]]:
     """Reasons and growth rates of `K.supervise` over a sequence of sigma2 (sigma1 zero), on one state vector."""
     x = ctl.initial_state().x.copy() if x is None else x
     e1 = np.zeros(3) if e1 is None else e1
     reasons, rates = [], []
     diag = np.zeros(K.DIAG_SIZE)
     for k in range(steps):
-        reasons.append(K.supervise(g.packed, DT, x, e1, np.zeros(3), sigma2_of_k(k), diag))
+        reasons.append(K.supervise(g.packed, DT, x, e1, np.zeros(3), sigma2_of_k(k), diag, gap))
         rates.append(diag[K.D_SUP_RATE])
     return reasons, rates
 
@@ -84,6 +84,27 @@ def test_growth_trips_only_above_the_floor_and_the_rate():
     r, _ = run_supervise(gains(NN_SUP_EN=0.0), lambda k: big * math.exp(0.5 * 2.0 * sup.rate * k * DT) * e,
                          steps=200)
     assert set(r) == {K.FB_NONE}
+
+
+def test_a_pending_command_step_raises_the_floors():
+    g = gains()
+    sup = g.nn.sup
+    e = np.array([1.0, 0.0, 0.0])
+    big = math.sqrt(2.0 * 4.0 * sup.V_min)       # |sigma2| with V3m = 4 V_min, growing at twice the rate
+    grow = lambda k: big * math.exp(0.5 * 2.0 * sup.rate * k * DT) * e   # noqa: E731
+    # GIVEN that growth with no step pending: THEN it trips, as growth
+    r, _ = run_supervise(g, grow, steps=200)
+    assert K.FB_GROWTH in r
+    # GIVEN the same growth while a step of gap rad is still in the filter, with V_min + v_step gap above what
+    # V3m reaches in these 200 steps (4 V_min e^(2 rate 0.5 s) = 4 e^2 V_min < 30 V_min): THEN no trip
+    gap = 30.0 * sup.V_min / sup.v_step
+    r, _ = run_supervise(g, grow, steps=200, gap=gap)
+    assert set(r) == {K.FB_NONE}
+    # GIVEN |e1| above e_max but within e_max + gap: THEN the backstop waits; above e_max + gap it trips
+    r, _ = run_supervise(g, lambda k: np.zeros(3), e1=np.array([0.0, sup.e_max + 0.5 * gap, 0.0]), steps=5, gap=gap)
+    assert set(r) == {K.FB_NONE}
+    r, _ = run_supervise(g, lambda k: np.zeros(3), e1=np.array([0.0, sup.e_max + 1.01 * gap, 0.0]), steps=5, gap=gap)
+    assert set(r) == {K.FB_ATTITUDE}
 
 
 def test_weights_at_the_bound_trip_only_while_the_error_grows():
@@ -159,7 +180,9 @@ def test_params_and_reasons():
     # The supervisor's parameters are in the table, after the older ones (their indices unchanged)
     names = [p.name for p in fp.PARAMS]
     sup = [n for n in names if n.startswith("NN_SUP_")]
-    assert sup == ["NN_SUP_EN", "NN_SUP_V_MIN", "NN_SUP_RATE", "NN_SUP_TAU", "NN_SUP_WFRAC", "NN_SUP_E_MAX"]
+    assert sup == ["NN_SUP_EN", "NN_SUP_V_MIN", "NN_SUP_RATE", "NN_SUP_TAU", "NN_SUP_WFRAC", "NN_SUP_E_MAX",
+                   "NN_SUP_V_STEP"]
+    assert names[-1] == "NN_SUP_V_STEP"            # appended last: every older index unchanged
     assert names.index("NN_SUP_EN") > names.index("ALT_ACC_MAX")
     assert set(ctl.FALLBACK_REASONS) == {K.FB_NONE, K.FB_NONFINITE, K.FB_GROWTH, K.FB_BOUND, K.FB_ATTITUDE}
     assert all(len(t) <= 50 for t in ctl.FALLBACK_REASONS.values())
