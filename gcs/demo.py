@@ -117,7 +117,13 @@ def _run(args: argparse.Namespace) -> int:
                      signing_key=signing_key(args.signing_key)) as v:
             print(f"  vehicle {v.sysid} up on udp 127.0.0.1:{ports.api}; flying the ~30 s profile "
                   "(QGroundControl on UDP 14550 sees it live)")
+            nn = 1.0 if args.controller == "adaptive" else 0.0
+            got, refusal = v.param_set("NN_ENABLE", nn)
+            if refusal or got != nn:
+                raise UserError(f"NN_ENABLE {nn:g} refused: {refusal or got}")
+            print(f"  controller: {args.controller} (PARAM_SET NN_ENABLE {nn:g}, echoed {got:g})")
             segs = fly_profile(v, tel=tel)
+            nn_off = [s for s in v.statustexts if s.startswith("NN off")]
             a = v.last.get("GLOBAL_POSITION_INT")
     except KeyboardInterrupt:
         grace = CTRL_C_GRACE_S                   # Ctrl-C reached the children too: let them finish their files
@@ -131,6 +137,9 @@ def _run(args: argparse.Namespace) -> int:
     for s in segs:
         print(f"  {s['from_s']:4.0f}-{s['to_s']:<4.0f} {s['what']:<30s} {s['att_rms_deg']:9.2f}   "
               f"{s['joint_rms_deg']:9.2f}")
+    if args.controller == "adaptive":
+        print("  the adaptive NN stayed on for the whole flight" if not nn_off else
+              f"  the fcu switched the NN off: {nn_off[0]}")
     att = [s["att_rms_deg"] for s in segs if math.isfinite(s["att_rms_deg"])]
     alt = f", altitude {a.relative_alt / 1000:.2f} m" if a is not None else ""
     print(f"  overall attitude RMS {math.sqrt(np.mean(np.square(att))):.2f} deg (steps included){alt}; "
@@ -145,6 +154,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "payload grab and release by sending MAVLink commands, and prints an RMS summary.")
     add_pair_flags(p)
     p.add_argument("--speed", default="1", help="plant speed: 1 (real time, default), N or max")
+    p.add_argument("--controller", choices=("baseline", "adaptive"), default="baseline",
+                   help="baseline sliding-mode control (default) or with the thesis' adaptive NN on (NN_ENABLE=1; "
+                        "the fcu's supervisor may switch it off after the large yaw steps of this profile, and says "
+                        "so)")
     p.add_argument("--tlog", metavar="FILE", help="the fcu records all its MAVLink traffic to this .tlog")
     add_signing_flag(p)
     from gcs import viewer
