@@ -131,7 +131,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=2.0, help="approximate wall seconds per measurement")
     ap.add_argument("--repeats", type=int, default=3,
-                    help="(b) and (c) are measured this many times, interleaved; the best of each is printed "
+                    help="(a), (b) and (c) are measured this many times, interleaved; the best of each is printed "
                          "(a shared machine's other load only ever slows a run down)")
     ap.add_argument("--role", choices=("echo-plant", "echo-fcu"), help=argparse.SUPPRESS)
     ap.add_argument("--port", type=int, help=argparse.SUPPRESS)
@@ -143,13 +143,14 @@ def main() -> int:
     if args.role == "echo-fcu":
         echo_fcu(args.port)
         return 0
-    a = run_echo(args.seconds)
-    print(f"(a) echo pair, no physics:          {a:8.0f} steps/s")
-    bs, cs = [], []
-    for _ in range(max(1, args.repeats)):
+    as_, bs, cs = [], [], []
+    for _ in range(max(1, args.repeats)):               # interleaved, so slow phases of the machine hit all three
+        as_.append(run_echo(args.seconds))
         bs.append(run_real(args.seconds))
         cs.append(run_real(args.seconds, rrd=True))
-    b, c = max(bs), max(cs)
+    a, b, c = max(as_), max(bs), max(cs)
+    print(f"(a) echo pair, no physics:          {a:8.0f} steps/s (best of {len(as_)}: "
+          f"{', '.join(f'{v:.0f}' for v in as_)})")
     print(f"(b) plant + fcu at --speed max:     {b:8.0f} steps/s ({b * 0.0025:.1f}x real time; target 4000)")
     print(f"(c) the same with --rrd on both:    {c:8.0f} steps/s (rerun logging to a file in each process; "
           f"best of {len(cs)}: {', '.join(f'{v:.0f}' for v in cs)}; without: {', '.join(f'{v:.0f}' for v in bs)})")

@@ -249,22 +249,23 @@ def test_a_batch_is_sent_once_its_oldest_row_is_too_old(tmp_path: Path, model, r
     tl = r.truth(model, clock=lambda: now[0])
     x = random_states(model, rng, 1)[0]
     per_s = round(1e6 / DT_US)
+    n = round(rrlog.FLUSH_SIM_S * per_s)
     # WHEN steps come faster than real time (--speed max: the wall clock stands still)
-    for k in range(per_s):
+    for k in range(n):
         tl.log_step(k * DT_US, x)
     # THEN nothing is sent until the oldest row is FLUSH_SIM_S of sim time old, then the batch is
-    assert rrlog.FLUSH_SIM_S == 1.0 and rrlog.FILE_BATCH > per_s
+    assert rrlog.FILE_BATCH > n
     assert tl.rows_sent == 0
-    tl.log_step(per_s * DT_US, x)
-    assert tl.rows_sent == per_s + 1
+    tl.log_step(n * DT_US, x)
+    assert tl.rows_sent == n + 1
     # WHEN steps come slower than real time: THEN a batch waits at most FLUSH_S of wall time
-    tl.log_step((per_s + 1) * DT_US, x)
+    tl.log_step((n + 1) * DT_US, x)
     now[0] += rrlog.FLUSH_S - 1e-3
-    tl.log_step((per_s + 2) * DT_US, x)
-    assert tl.rows_sent == per_s + 1
+    tl.log_step((n + 2) * DT_US, x)
+    assert tl.rows_sent == n + 1
     now[0] += 2e-3
-    tl.log_step((per_s + 3) * DT_US, x)
-    assert tl.rows_sent == per_s + 4
+    tl.log_step((n + 3) * DT_US, x)
+    assert tl.rows_sent == n + 4
     r.close()
 
 
