@@ -43,7 +43,6 @@ from plant.rrlog import (
     TORQUES_PLOT,
     TRAIL,
     TRAIL_S,
-    VEHICLE,
     WORLD,
 )
 
@@ -79,9 +78,11 @@ def blueprint(n_links: int = 2) -> rrb.Blueprint:
     trail_range = rrb.VisibleTimeRanges(rrb.VisibleTimeRange(
         rrlog.TIMELINE, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-TRAIL_S),
         end=rrb.TimeRangeBoundary.cursor_relative()))
-    eye = rrb.EyeControls3D(position=[-5.0, -5.0, -13.0], look_target=[0.0, 0.0, -10.0], eye_up=[0.0, 0.0, -1.0],
-                            tracking_entity=VEHICLE)        # behind-left and above the start (NED), following it
-    view3d = rrb.Spatial3DView(origin=WORLD, name=VIEW_3D_NAME, overrides={TRAIL: trail_range}, eye_controls=eye,
+    # The view's origin is the chase frame (the vehicle's position, world axes): the vehicle stays in the middle
+    # of the view wherever it flies, the ground grid and the trail move past. The eye is behind-left and above.
+    eye = rrb.EyeControls3D(position=[-4.0, -4.0, -2.5], look_target=[0.0, 0.0, 0.0], eye_up=[0.0, 0.0, -1.0])
+    view3d = rrb.Spatial3DView(origin=rrlog.CHASE, contents=[WORLD + "/**"], name=VIEW_3D_NAME,
+                               overrides={TRAIL: trail_range}, eye_controls=eye,
                                line_grid=rrb.LineGrid3D(visible=False))      # our own ground grid is at z = 0
 
     def ts(origin: str, name: str) -> rrb.TimeSeriesView:

@@ -59,6 +59,7 @@ GROUND = "/world/ground"             # grid at z = 0 (static)
 AXES = "/world/axes"                 # N, E, D arrows at home (static)
 TRAIL = "/world/trail"               # one point per scene frame; the blueprint shows the last TRAIL_S seconds
 VEHICLE = "/world/vehicle"           # Transform3D: FRD body -> NED world
+CHASE = "/world/chase"               # Transform3D: the vehicle's position only (the 3D view's origin follows it)
 BODY = "/world/vehicle/body"         # box (static, in FRD)
 BOOMS = "/world/vehicle/booms"       # centre -> rotors (static)
 ROTORS = "/world/vehicle/rotors"     # four discs at +-d on the body axes (static)
@@ -350,6 +351,7 @@ def log_scene_static(rec: rr.RecordingStream, model: Model, ground_half_m: float
                      ground_step_m: float = 2.0) -> None:
     """World convention, ground grid, axes, and the vehicle's static parts (body box, booms, rotors), in NED/FRD."""
     rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
+    rec.log(CHASE, rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
     ticks = np.arange(-ground_half_m, ground_half_m + 1e-9, ground_step_m)
     lines = [[[t, -ground_half_m, 0.0], [t, ground_half_m, 0.0]] for t in ticks]
     lines += [[[-ground_half_m, t, 0.0], [ground_half_m, t, 0.0]] for t in ticks]
@@ -428,6 +430,7 @@ class TruthLogger(_Batched):
         idx = [sim_time(ts)]
         self.rec.send_columns(VEHICLE, indexes=idx,
                               columns=rr.Transform3D.columns(translation=pos, quaternion=quat[:, [1, 2, 3, 0]]))
+        self.rec.send_columns(CHASE, indexes=idx, columns=rr.Transform3D.columns(translation=pos))
         self.rec.send_columns(TRAIL, indexes=idx, columns=rr.Points3D.columns(positions=pos))
         arms = np.stack([hil.vec_to_mav(arm_points(self.model, x[k, lay.q]).T).T for k in ks])
         self.rec.send_columns(ARM, indexes=idx, columns=rr.LineStrips3D.columns(strips=arms))
