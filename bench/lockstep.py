@@ -77,7 +77,7 @@ def echo_fcu(port: int) -> None:
         by = {m.get_type(): m for m in frames}
         if all(t in by for t in hil.FRAME_TYPES):
             m = hil.decode_measurement(by["HIL_SENSOR"], by["HIL_STATE_QUATERNION"], by["DEBUG_FLOAT_ARRAY"], 2)
-            m.core()
+            m.core_vector()
             link.send(hil.encode_controls_msg(link.mav, m.time_us, zeros, True), addr)
 
 

@@ -172,6 +172,8 @@ class FcuProcess:
         self.last_answer = b""
         self.load = 0.0
         self.t_us = 0
+        self._n_links = self.model.n_links
+        self._airborne_z = self.model.gear_h + 0.05     # m: base above this -> in flight (disarm needs force)
         self.fallbacks: list[dict[str, object]] = []   # every NN switch-off: sim time, reason code and text
 
     def log(self, text: str) -> None:
@@ -212,6 +214,13 @@ class FcuProcess:
         if stall_s is not None:
             self.ground.hil_lost = False
             self._announce(f"plant back after {stall_s:.2f} s", mavlink2.MAV_SEVERITY_NOTICE, now)
+        if len(ours) == 3 and not self.pending:         # the usual datagram: one step's three frames, in order
+            a, b, c = ours
+            if (a.get_type() == "HIL_SENSOR" and b.get_type() == "HIL_STATE_QUATERNION"
+                    and c.get_type() == "DEBUG_FLOAT_ARRAY" and c.array_id == hil.ARM_ARRAY_ID
+                    and a.time_usec == b.time_usec == c.time_usec):
+                self._on_step(int(a.time_usec), a, b, c, now, silence)
+                return
         for m in ours:
             kind = m.get_type()
             if kind not in hil.FRAME_TYPES:
@@ -223,13 +232,15 @@ class FcuProcess:
             slot[kind] = m
             if len(slot) == 3:
                 del self.pending[t]
-                self._on_step(t, slot, now, silence)
+                self._on_step(t, slot["HIL_SENSOR"], slot["HIL_STATE_QUATERNION"], slot["DEBUG_FLOAT_ARRAY"], now,
+                              silence)
         if len(self.pending) > 8:
             for t in sorted(self.pending)[:-8]:
                 del self.pending[t]
                 self.stats.rejected += 1
 
-    def _on_step(self, t: int, s: dict[str, object], now: float, silence: float) -> None:
+    def _on_step(self, t: int, sensor: object, state: object, arm: object, now: float, silence: float) -> None:
+        """The complete sensor set of step t (HIL_SENSOR, HIL_STATE_QUATERNION, DEBUG_FLOAT_ARRAY "ARM")."""
         st = self.stats
         kind = classify(t, self.last_t, silence, self.watch.stall_s)
         if kind is Step.REPEAT:
@@ -246,8 +257,7 @@ class FcuProcess:
             self._announce(f"new plant, time {self.last_t * 1e-6:.2f}->{t * 1e-6:.2f} s: controller reset",
                            mavlink2.MAV_SEVERITY_NOTICE, now)
         try:
-            meas = hil.decode_measurement(s["HIL_SENSOR"], s["HIL_STATE_QUATERNION"], s["DEBUG_FLOAT_ARRAY"],
-                                          self.model.n_links)
+            meas = hil.decode_measurement(sensor, state, arm, self._n_links)
         except ValueError:
             st.rejected += 1
             return
@@ -259,8 +269,8 @@ class FcuProcess:
         if g.params.version != self._gains_version:
             self.controller.gains = gains_from_params(g.params.controller_values())
             self._gains_version = g.params.version
-        core = meas.core()
-        g.in_flight = core.p_W[2] > self.model.gear_h + 0.05
+        core = meas.core_vector()                       # [quat, w_B, p_W, v_W, arm]: p_W[2] is core[9]
+        g.in_flight = bool(core[9] > self._airborne_z)
         target = self.scenario.target(meas.time_us) if self.scenario is not None else g.target()
         c0 = time.perf_counter()
         out, diag = self.controller.step(core, target)
@@ -278,7 +288,7 @@ class FcuProcess:
         if self.ctl_log is not None:
             self.ctl_log.log_step(meas.time_us, diag.euler_c, diag.Omega_c, target.q, tau_c, omega_c,
                                   diag.nn_delta, diag.sigma1, diag.sigma2, self.load)
-        tel = Telemetry(meas.time_us, meas, euler_from_quat(core.quat), omega_c, tau_c, diag.nn_delta, self.load)
+        tel = Telemetry(meas.time_us, meas, euler_from_quat(core[:4]), omega_c, tau_c, diag.nn_delta, self.load)
         msgs = g.streams(tel)
         if msgs:
             now = time.monotonic()

@@ -19,6 +19,7 @@ Targets (`Target`), in the thesis' frames (radians):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -68,6 +69,13 @@ class Target:
         t[K.T_THR] = np.nan if self.thrust is None else self.thrust
         t[K.T_Q:K.T_Q + n] = self.q
         t[K.T_Q + n:K.T_Q + 2 * n] = self.q_dot
+        return t
+
+    @cached_property
+    def vector(self) -> np.ndarray:
+        """`packed()`, computed once per target and read-only (a held target is packed once, not every step)."""
+        t = self.packed()
+        t.setflags(write=False)
         return t
 
 
@@ -264,11 +272,17 @@ class Nominal:
     model: Model
     I0: np.ndarray                 # kg m^2, I0 = I_b (Assumption 1)
     I0inv: np.ndarray
+    m_total: float = 0.0           # kg, model.m_total (filled in by `of`)
 
     @staticmethod
     def of(model: Model) -> Nominal:
         I0 = np.array(model.I_b, dtype=float)
-        return Nominal(model, I0, np.linalg.inv(I0))
+        return Nominal(model, I0, np.linalg.inv(I0), model.m_total)
+
+    def kernel_args(self, dt: float = DT) -> tuple:
+        """The control kernel's model arguments (after the gains, before the state), in its order."""
+        m = self.model
+        return (m.inertia6, m.link_R0, m.link_p, m.rotor, TAU_MAX, self.I0, self.I0inv, self.m_total, m.g, dt)
 
 
 _DEFAULT_NOMINAL: Nominal | None = None
@@ -282,49 +296,68 @@ def default_nominal() -> Nominal:
     return _DEFAULT_NOMINAL
 
 
-def pack_measurement(meas: CoreMeasurement) -> np.ndarray:
-    """The kernel's measurement vector."""
+def pack_measurement(meas: CoreMeasurement | np.ndarray) -> np.ndarray:
+    """The kernel's measurement vector [quat, w_B, p_W, v_W, q, q_dot, tau] (a packed vector is passed through).
+
+    `plant.hil.Measurement.core_vector()` gives the same vector straight from the wire values.
+    """
+    if isinstance(meas, np.ndarray):
+        return meas
     return np.concatenate((meas.quat, meas.w_B, meas.p_W, meas.v_W, meas.q, meas.q_dot, meas.tau))
 
 
-def step(state: ControllerState, gains: Gains, meas: CoreMeasurement, target: Target,
+def step(state: ControllerState, gains: Gains, meas: CoreMeasurement | np.ndarray, target: Target,
          nominal: Nominal | None = None, dt: float = DT) -> tuple[ControllerState, Output, Diag]:
     """One control step: (new state, rotor speed and joint torque commands, diagnostics). Thesis Ch. 3.
 
     Outer loop Eqs. (3.9)-(3.16), inner loop (3.17)-(3.24) with beta*part from the nominal AB model fed with the
     measured state and delivered joint torques, NN (3.38)-(3.44) when NN_ENABLE, arm PID (3.32), thrust
     (trim / hold / fraction), mixer inverse of (2.41)-(2.44). Pure: no I/O, no clock; `state` is not modified.
+    meas: a `CoreMeasurement`, or the packed vector of `pack_measurement` / `Measurement.core_vector()`.
     """
     nom = nominal or default_nominal()
-    m = nom.model
-    n = m.n_links
+    return _step(gains.packed, gains.V0, nom.kernel_args(dt), nom.model.n_links, state, meas, target)
+
+
+def _step(packed: np.ndarray, V0: np.ndarray, model_args: tuple, n: int, state: ControllerState,
+          meas: CoreMeasurement | np.ndarray, target: Target) -> tuple[ControllerState, Output, Diag]:
     s_out = np.empty_like(state.x)
     out = np.empty(4 + n)
     diag = np.empty(K.DIAG_SIZE)
-    K.control_kernel(gains.packed, gains.V0, m.inertia6, m.link_R0, m.link_p, m.rotor, TAU_MAX, nom.I0,
-                     nom.I0inv, m.m_total, m.g, dt, state.x, pack_measurement(meas), target.packed(),
-                     s_out, out, diag)
+    K.control_kernel(packed, V0, *model_args, state.x, pack_measurement(meas), target.vector, s_out, out, diag)
     return ControllerState(s_out), Output(out[:4], out[4:], bool(target.gripper)), Diag(diag)
 
 
 class Controller:
     """A thin holder of the controller state for process shells: `step(meas, target)`, `reset()`.
 
-    `gains` may be replaced between steps (a PARAM_SET takes effect at the next step).
+    `gains` may be replaced between steps (a PARAM_SET takes effect at the next step). The step is `step`'s
+    arithmetic with the model arguments looked up once.
     """
 
     def __init__(self, gains: Gains, nominal: Nominal | None = None) -> None:
-        self.gains = gains
         self.nominal = nominal or default_nominal()
-        self.state = initial_state(self.nominal.model.n_links)
+        self._model_args = self.nominal.kernel_args()
+        self._n = self.nominal.model.n_links
+        self.gains = gains
+        self.state = initial_state(self._n)
+
+    @property
+    def gains(self) -> Gains:
+        return self._gains
+
+    @gains.setter
+    def gains(self, g: Gains) -> None:
+        self._gains = g
+        self._packed, self._V0 = g.packed, g.V0
 
     def reset(self) -> None:
         """Forget integrals, filter, NN weights and the altitude reference (a restarted plant)."""
-        self.state = initial_state(self.nominal.model.n_links)
+        self.state = initial_state(self._n)
 
-    def step(self, meas: CoreMeasurement, target: Target) -> tuple[Output, Diag]:
+    def step(self, meas: CoreMeasurement | np.ndarray, target: Target) -> tuple[Output, Diag]:
         """One control step; keeps the new state."""
-        self.state, out, diag = step(self.state, self.gains, meas, target, self.nominal)
+        self.state, out, diag = _step(self._packed, self._V0, self._model_args, self._n, self.state, meas, target)
         return out, diag
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import sys
 import time
@@ -217,7 +218,7 @@ class PlantProcess:
                     continue
                 tu, controls, _armed = hil.decode_controls_msg(m)
                 if tu == t_us:
-                    if controls.shape != (hil.N_CONTROLS,) or not np.all(np.isfinite(controls)):
+                    if controls.shape != (hil.N_CONTROLS,) or not math.isfinite(sum(controls.tolist())):   # NaN, inf
                         st.rejected += 1
                         continue
                     return controls

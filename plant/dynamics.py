@@ -239,3 +239,4 @@ def warm() -> None:
                np.zeros(6))
     mixer_inverse(model, np.zeros(4))
     gyro_torque(model, np.zeros(3), np.zeros(4))
+    kernels.specific_force(x, x, DT_US * 1e-6, model.g, np.empty(3))

@@ -37,6 +37,7 @@ GRIPPER_CHANNEL = 6
 INT16_MAX = 32767
 _ZERO3_F32 = np.zeros(3, dtype=np.float32)
 _ZERO3_F32.setflags(write=False)
+_COS_HOME_LAT = math.cos(math.radians(HOME_LAT_DEG))
 
 
 # --- frame conversions (the only place they are written) ----------------------------------------------------
@@ -76,7 +77,7 @@ def geodetic_from_world(p_W: np.ndarray) -> tuple[int, int, int]:
 def world_from_geodetic(lat_e7: int, lon_e7: int, alt_mm: int) -> np.ndarray:
     """Inverse of `geodetic_from_world` (world NWU position, m)."""
     north = math.radians(lat_e7 * 1e-7 - HOME_LAT_DEG) * EARTH_RADIUS_M
-    east = math.radians(lon_e7 * 1e-7 - HOME_LON_DEG) * EARTH_RADIUS_M * math.cos(math.radians(HOME_LAT_DEG))
+    east = math.radians(lon_e7 * 1e-7 - HOME_LON_DEG) * EARTH_RADIUS_M * _COS_HOME_LAT
     return np.array([north, -east, alt_mm * 1e-3 - HOME_ALT_M])
 
 
@@ -121,6 +122,22 @@ class Measurement(NamedTuple):
             p_W=world_from_geodetic(self.lat, self.lon, self.alt),
             v_W=vec_from_mav(self.vel.astype(np.float64) * 0.01),
         )
+
+
+    def core_vector(self) -> np.ndarray:
+        """`core()` packed as the control kernel reads it: [quat, w_B, p_W, v_W, q, q_dot, tau], float64.
+
+        The same numbers as `core()` to the bit (the same float operations on the same wire values), without
+        the intermediate arrays: the lockstep fcu and the in-process path both feed the controller this.
+        """
+        q = self.quat.tolist()
+        r = self.rates.tolist()
+        v = self.vel.tolist()
+        north = math.radians(self.lat * 1e-7 - HOME_LAT_DEG) * EARTH_RADIUS_M
+        east = math.radians(self.lon * 1e-7 - HOME_LON_DEG) * EARTH_RADIUS_M * _COS_HOME_LAT
+        return np.array([q[0], q[1], -q[2], -q[3], r[0], -r[1], -r[2], north, -east,
+                         self.alt * 1e-3 - HOME_ALT_M, v[0] * 0.01, -(v[1] * 0.01), -(v[2] * 0.01),
+                         *self.arm.tolist()])
 
 
 class CoreMeasurement(NamedTuple):
@@ -169,14 +186,24 @@ def measure(x: np.ndarray, time_us: int, n_links: int, accel_B: np.ndarray | Non
 # --- fcu -> plant -------------------------------------------------------------------------------------------
 
 def encode_controls(omega_c: np.ndarray, tau_c: np.ndarray, gripper: bool) -> np.ndarray:
-    """HIL_ACTUATOR_CONTROLS.controls (float32[16]): omega_c/OMEGA_MAX, tau_c/TAU_MAX, gripper."""
-    c = np.zeros(N_CONTROLS, dtype=np.float32)
-    # np.minimum/np.maximum: the values of np.clip (NaN passes through alike) at a third of its call cost
-    c[0:4] = np.minimum(np.maximum(np.asarray(omega_c, dtype=float) / OMEGA_MAX, 0.0), 1.0)
-    n = len(tau_c)
-    c[4:4 + n] = np.minimum(np.maximum(np.asarray(tau_c, dtype=float) / TAU_MAX, -1.0), 1.0)
+    """HIL_ACTUATOR_CONTROLS.controls (float32[16]): omega_c/OMEGA_MAX, tau_c/TAU_MAX, gripper.
+
+    Clipped to [0, 1] and [-1, 1]; a NaN passes through (the plant refuses it). Python floats, not numpy
+    ufuncs: six numbers, a third of the call cost.
+    """
+    c = [0.0] * N_CONTROLS
+    for i, v in enumerate(_floats(omega_c)):
+        v /= OMEGA_MAX
+        c[i] = 0.0 if v < 0.0 else (1.0 if v > 1.0 else v)
+    for i, v in enumerate(_floats(tau_c)):
+        v /= TAU_MAX
+        c[4 + i] = -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
     c[GRIPPER_CHANNEL] = 1.0 if gripper else 0.0
-    return c
+    return np.array(c, dtype=np.float32)
+
+
+def _floats(a: np.ndarray) -> list[float]:
+    return a.tolist() if isinstance(a, np.ndarray) else [float(v) for v in a]
 
 
 def decode_controls(controls: np.ndarray, n_links: int = 2) -> tuple[np.ndarray, np.ndarray, bool]:

@@ -409,3 +409,21 @@ def plant_step_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, om
     info[0] = rk4_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, wc, tc, delta3, dt, xout)
     info[1] = sat_r
     info[2] = sat_j
+
+
+@njit(cache=True)
+def specific_force(x: np.ndarray, x_prev: np.ndarray, dt: float, g: float, out: np.ndarray) -> None:
+    """Accelerometer reading of state x (m/s^2, body FLU): R_WB^T (a_W - g_W), a_W = (v_W - v_W,prev) / dt.
+
+    x_prev: the state one step of dt earlier (only its velocity is read).
+
+    g_W = [0, 0, -g] (world NWU); R_WB from x's attitude quaternion.
+    """
+    w, qx, qy, qz = x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]
+    a0 = (x[V_W] - x_prev[V_W]) / dt
+    a1 = (x[V_W + 1] - x_prev[V_W + 1]) / dt
+    a2 = (x[V_W + 2] - x_prev[V_W + 2]) / dt + g
+    # R^T a: the columns of R (quat_to_R) dotted with a
+    out[0] = (1.0 - 2.0 * (qy * qy + qz * qz)) * a0 + 2.0 * (qx * qy + w * qz) * a1 + 2.0 * (qx * qz - w * qy) * a2
+    out[1] = 2.0 * (qx * qy - w * qz) * a0 + (1.0 - 2.0 * (qx * qx + qz * qz)) * a1 + 2.0 * (qy * qz + w * qx) * a2
+    out[2] = 2.0 * (qx * qz + w * qy) * a0 + 2.0 * (qy * qz - w * qx) * a1 + (1.0 - 2.0 * (qx * qx + qy * qy)) * a2

@@ -48,16 +48,9 @@ class PlantCore:
         self.holding = False
         self.contact = False
         self.counters = PlantCounters()
-        self._v_prev = self.x[self.lay.v_W].copy()
-        self._R = np.empty((3, 3))
-        self._accel_B = self._specific_force(np.zeros(3))
-
-    def _specific_force(self, a_W: np.ndarray) -> np.ndarray:
-        """Accelerometer reading (m/s^2, body FLU): R_WB^T (a_W - g_W)."""
-        kernels.quat_to_R(self.x[self.lay.quat], self._R)
-        f = a_W.copy()
-        f[2] += self.model.g                     # a_W - g_W with g_W = [0, 0, -g]
-        return self._R.T @ f
+        self._dt = dynamics.DT_US * 1e-6
+        self._accel_B = np.empty(3)             # accelerometer reading at rest to start: a_W = 0
+        kernels.specific_force(self.x, self.x, self._dt, model.g, self._accel_B)
 
     def measurement(self) -> Measurement:
         """What the fcu receives for the current step (the contract's one rounding); call once per step."""
@@ -80,9 +73,8 @@ class PlantCore:
         elif self.contact and not r.contact:
             c.liftoffs += 1
         self.contact = r.contact
-        v = r.x[self.lay.v_W]
+        # accelerometer: R_WB^T (a_W - g_W), a_W the step's mean acceleration (v_k+1 - v_k) / dt
+        kernels.specific_force(r.x, self.x, self._dt, self.model.g, self._accel_B)
         self.x = r.x
         self.t_us += dynamics.DT_US
-        self._accel_B = self._specific_force((v - self._v_prev) / (dynamics.DT_US * 1e-6))
-        self._v_prev = v.copy()
         return r

@@ -67,3 +67,46 @@ def test_velocity_saturates_and_is_counted(model):
     x[lay.v_W] = [400.0, 0.0, -500.0]
     m = hil.measure(x, 0, model.n_links)
     assert m.vel_saturated == 2 and m.vel[0] == hil.INT16_MAX and m.vel[2] == hil.INT16_MAX
+
+
+def test_core_vector_is_core_packed_bit_for_bit(model, rng):
+    # GIVEN random measurements WHEN the fcu packs them straight from the wire values (core_vector)
+    from fcu.controller import pack_measurement
+    for k in range(N_SWEEP):
+        m = hil.measure(_random_state(model, rng), k * 2500, model.n_links)
+        v = m.core_vector()
+        ref = pack_measurement(m.core())       # the CoreMeasurement route, array by array
+        # THEN it is the same float64 vector, bit for bit (the lockstep and in-process paths may use either)
+        assert v.dtype == np.float64 and v.tobytes() == ref.tobytes()
+
+
+def test_encode_controls_clips_like_numpy_and_passes_nan(rng):
+    # GIVEN commands inside, below and above the ranges, and a NaN
+    for _ in range(N_SWEEP):
+        w = rng.uniform(-500, 2500, 4)
+        t = rng.uniform(-10, 10, 2)
+        c = hil.encode_controls(w, t, True)
+        # THEN they are the numpy clip of omega/OMEGA_MAX to [0, 1] and tau/TAU_MAX to [-1, 1], as float32
+        ref = np.zeros(hil.N_CONTROLS, np.float32)
+        ref[:4] = np.clip(w / hil.OMEGA_MAX, 0, 1)
+        ref[4:6] = np.clip(t / hil.TAU_MAX, -1, 1)
+        ref[hil.GRIPPER_CHANNEL] = 1.0
+        assert c.dtype == np.float32 and c.tobytes() == ref.tobytes()
+    c = hil.encode_controls([np.nan, 1.0, 2.0, 3.0], [np.inf, -np.inf], False)
+    assert math.isnan(c[0]) and c[4] == 1.0 and c[5] == -1.0 and c[hil.GRIPPER_CHANNEL] == 0.0
+
+
+def test_specific_force_is_rotated_acceleration_minus_gravity(model, rng):
+    # GIVEN a state and a previous velocity WHEN the plant computes its accelerometer reading
+    from plant import kernels
+    from plant.frames import R_from_quat
+    lay = Layout(model.n_links)
+    dt = 0.0025
+    for _ in range(50):
+        x, x_prev = _random_state(model, rng), _random_state(model, rng)
+        out = np.empty(3)
+        kernels.specific_force(x, x_prev, dt, model.g, out)
+        # THEN it is R_WB^T (a_W - g_W), with a_W the finite difference of velocity and g_W = [0, 0, -g]
+        a_W = (x[lay.v_W] - x_prev[lay.v_W]) / dt
+        ref = R_from_quat(x[lay.quat]).T @ (a_W - np.array([0.0, 0.0, -model.g]))
+        assert np.allclose(out, ref, rtol=1e-12, atol=1e-9)
