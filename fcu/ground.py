@@ -224,7 +224,7 @@ class Ground:
 
     def target(self) -> Target:
         """The target in force, in the thesis' frames (filtered: ground targets are steps)."""
-        key = (tuple(self.q_target_ned), self.thrust, tuple(self.q_joint), self.gripper)
+        key = (self.q_target_ned.tobytes(), self.thrust, self.q_joint.tobytes(), self.gripper)
         if key != self._target_key:             # built once per change, not once per 2.5 ms step
             euler = euler_from_quat(hil.quat_from_mav(self.q_target_ned))
             self._target = Target(euler=euler, filtered=True, thrust=self.thrust, q=self.q_joint.copy(),

@@ -142,11 +142,16 @@ def _advance(model: Model, xa: np.ndarray, wc: np.ndarray, tc: np.ndarray, d3: n
                               model.g, model.gear_h, ground, xa, wc, tc, d3, dt_us * 1e-6, out, info)
     contact, sat_r, sat_j = int(info[0]), int(info[1]), int(info[2])
     if contact < 0:
-        raise Diverged(f"the plant state went non-finite in the RK4 step of {dt_us} µs (|q_dot| up to "
-                       f"{np.max(np.abs(xa[kernels.ARM0:kernels.ARM0 + 2 * model.n_links])):.3g} rad/s, |w_B| up to "
-                       f"{np.max(np.abs(xa[kernels.W_B:kernels.W_B + 3])):.3g} rad/s before it): the vehicle is "
-                       "tumbling beyond what a 400 Hz fixed step can follow")
+        raise diverged(model, xa, dt_us)
     return StepResult(out, bool(contact), sat_r, sat_j)
+
+
+def diverged(model: Model, xa: np.ndarray, dt_us: int) -> Diverged:
+    """The error for a step from state xa that went non-finite (what the state looked like before it)."""
+    return Diverged(f"the plant state went non-finite in the RK4 step of {dt_us} µs (|q_dot| up to "
+                    f"{np.max(np.abs(xa[kernels.ARM0:kernels.ARM0 + 2 * model.n_links])):.3g} rad/s, |w_B| up to "
+                    f"{np.max(np.abs(xa[kernels.W_B:kernels.W_B + 3])):.3g} rad/s before it): the vehicle is "
+                    "tumbling beyond what a 400 Hz fixed step can follow")
 
 
 class Diverged(ArithmeticError):
@@ -173,13 +178,17 @@ class Plant:
     def step(self, x: np.ndarray, omega_c: np.ndarray, tau_c: np.ndarray, t_us: int,
              payload_inertia: np.ndarray = NO_PAYLOAD) -> StepResult:
         """One RK4 step from t_us with the commands held (see `step`)."""
+        return _advance(self.model, x, omega_c, tau_c, self.delta3(t_us), self.dt_us, payload_inertia, self.ground)
+
+    def delta3(self, t_us: int) -> np.ndarray:
+        """Delta (N m, body) at t, t + dt/2 and t + dt of the step from t_us: the RK4 stages' uncertainty."""
         d3 = np.zeros((3, 3))
         if self.delta is not None:
             h = self.dt_us // 2
             d3[0] = self.delta(t_us * 1e-6)
             d3[1] = self.delta((t_us + h) * 1e-6)
             d3[2] = self.delta((t_us + self.dt_us) * 1e-6)
-        return _advance(self.model, x, omega_c, tau_c, d3, self.dt_us, payload_inertia, self.ground)
+        return d3
 
 
 def mixer(model: Model, omega: np.ndarray) -> np.ndarray:
@@ -239,4 +248,6 @@ def warm() -> None:
                np.zeros(6))
     mixer_inverse(model, np.zeros(4))
     gyro_torque(model, np.zeros(3), np.zeros(4))
-    kernels.specific_force(x, x, DT_US * 1e-6, model.g, np.empty(3))
+    kernels.lockstep_kernel(model.inertia6, model.link_R0, model.link_p, NO_PAYLOAD, model.rotor, model.arm_act,
+                            model.g, model.gear_h, True, x, np.zeros(16, np.float32), 1.0, 1.0, np.zeros((3, 3)),
+                            DT_US * 1e-6, np.empty_like(x), np.empty(3), np.empty(3, np.int64))

@@ -427,3 +427,25 @@ def specific_force(x: np.ndarray, x_prev: np.ndarray, dt: float, g: float, out: 
     out[0] = (1.0 - 2.0 * (qy * qy + qz * qz)) * a0 + 2.0 * (qx * qy + w * qz) * a1 + 2.0 * (qx * qz - w * qy) * a2
     out[1] = 2.0 * (qx * qy - w * qz) * a0 + (1.0 - 2.0 * (qx * qx + qz * qz)) * a1 + 2.0 * (qy * qz + w * qx) * a2
     out[2] = 2.0 * (qx * qz + w * qy) * a0 + 2.0 * (qy * qz - w * qx) * a1 + (1.0 - 2.0 * (qx * qx + qy * qy)) * a2
+
+
+@njit(cache=True)
+def lockstep_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, controls, omega_max, tau_max, delta3,
+                    dt, xout, accel, info):
+    """The plant process's step in one call: decode the fcu's float32 controls, `plant_step_kernel`, accelerometer.
+
+    controls: HIL_ACTUATOR_CONTROLS.controls (float32); omega_c = controls[0:4] * omega_max and tau_c =
+    controls[4:4+n] * tau_max in float64, as `plant.hil.decode_controls` computes them (so the in-process path,
+    which calls that and `plant_step_kernel`, flies the same numbers). accel gets `specific_force` of the new
+    state (left alone if the step diverged, info[0] = -1).
+    """
+    n = (x.shape[0] - ARM0 - 4) // 4
+    wc = np.empty(4)
+    for i in range(4):
+        wc[i] = np.float64(controls[i]) * omega_max
+    tc = np.empty(n)
+    for i in range(n):
+        tc[i] = np.float64(controls[4 + i]) * tau_max
+    plant_step_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, wc, tc, delta3, dt, xout, info)
+    if info[0] >= 0:
+        specific_force(xout, x, dt, g, accel)

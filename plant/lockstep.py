@@ -1,7 +1,7 @@
 """The plant side of one lockstep step, without I/O: measure the state, apply the fcu's answer, integrate.
 
 The process shell (`plant.cli`) moves the bytes; this holds the state and the counters, and calls only the
-contract's rounding (`plant.hil`) and the validated physics (`plant.dynamics`).
+contract's rounding (`plant.hil`) and the physics kernels (`plant.kernels`, as `plant.dynamics.Plant` does).
 """
 
 from __future__ import annotations
@@ -11,11 +11,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from plant import dynamics, kernels
-from plant.hil import Measurement, decode_controls, measure
+from plant.hil import GRIPPER_CHANNEL, OMEGA_MAX, TAU_MAX, Measurement, measure
 from plant.model import Model
 from plant.payload import NO_PAYLOAD
 from plant.scenarios import PlantScenario
-from plant.state import Layout
 
 
 @dataclass
@@ -40,7 +39,6 @@ class PlantCore:
 
     def __init__(self, model: Model, x0: np.ndarray, scenario: PlantScenario, ground: bool = True) -> None:
         self.model = model
-        self.lay = Layout(model.n_links)
         self.x = np.array(x0, dtype=float)
         self.t_us = 0
         self.scenario = scenario
@@ -49,6 +47,7 @@ class PlantCore:
         self.contact = False
         self.counters = PlantCounters()
         self._dt = dynamics.DT_US * 1e-6
+        self._info = np.empty(3, dtype=np.int64)
         self._accel_B = np.empty(3)             # accelerometer reading at rest to start: a_W = 0
         kernels.specific_force(self.x, self.x, self._dt, model.g, self._accel_B)
 
@@ -58,23 +57,32 @@ class PlantCore:
         self.counters.vel_saturated += m.vel_saturated
         return m
 
-    def advance(self, controls: np.ndarray) -> dynamics.StepResult:
-        """Integrate from t_k to t_k+1 with the fcu's float32 controls held; returns the step's result."""
-        omega_c, tau_c, grip = decode_controls(controls, self.model.n_links)
-        I_p = self.scenario.payload_inertia(self.model, self.t_us, grip)
+    def advance(self, controls: np.ndarray) -> None:
+        """Integrate from t_k to t_k+1 with the fcu's float32 controls held (`plant.hil.decode_controls`' numbers).
+
+        One kernel call: decode, clip and count, RK4 (`plant.dynamics.Plant`'s arithmetic), accelerometer.
+        Raises `plant.dynamics.Diverged` (state and time unchanged) if the step went non-finite.
+        """
+        m = self.model
+        grip = bool(controls[GRIPPER_CHANNEL] >= 0.5)
+        I_p = self.scenario.payload_inertia(m, self.t_us, grip)
+        out = np.empty_like(self.x)
+        info = self._info
+        kernels.lockstep_kernel(m.inertia6, m.link_R0, m.link_p, I_p, m.rotor, m.arm_act, m.g, m.gear_h,
+                                self.plant.ground, self.x, controls, OMEGA_MAX, TAU_MAX, self.plant.delta3(self.t_us),
+                                self._dt, out, self._accel_B, info)
+        if info[0] < 0:
+            raise dynamics.diverged(m, self.x, dynamics.DT_US)
+        contact = info[0] == 1
         self.holding = I_p is not NO_PAYLOAD
-        r = self.plant.step(self.x, omega_c, tau_c, self.t_us, I_p)
         c = self.counters
         c.steps += 1
-        c.sat_rotor += r.sat_rotor
-        c.sat_joint += r.sat_joint
-        if r.contact and not self.contact:
+        c.sat_rotor += int(info[1])
+        c.sat_joint += int(info[2])
+        if contact and not self.contact:
             c.touchdowns += 1
-        elif self.contact and not r.contact:
+        elif self.contact and not contact:
             c.liftoffs += 1
-        self.contact = r.contact
-        # accelerometer: R_WB^T (a_W - g_W), a_W the step's mean acceleration (v_k+1 - v_k) / dt
-        kernels.specific_force(r.x, self.x, self._dt, self.model.g, self._accel_B)
-        self.x = r.x
+        self.contact = bool(contact)
+        self.x = out
         self.t_us += dynamics.DT_US
-        return r
