@@ -7,6 +7,7 @@ import json
 import math
 import sys
 import time
+from collections import deque
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -19,7 +20,6 @@ from fcu.params import gains_from_params
 from fcu.tlog import TlogWriter
 from plant import hil, rrlog
 from plant.cli import SPIN_S, Stop
-from plant.frames import euler_from_quat
 from plant.link import Address, Link, PortInUse
 from plant.model import default_model
 from plant.watchdog import PeerWatch, Step, classify
@@ -43,11 +43,19 @@ class HilStats:
 
 
 class GroundLink:
-    """A bound ground port: its default remote, and every peer heard within GND_PEER_T."""
+    """A bound ground port: its default remote, every peer heard within GND_PEER_T, and its outbox.
+
+    `send` packs and sends now. `queue` leaves a batch for `work`, which packs one message per call and sends
+    the batch (one datagram per peer, as `send` would) when its last message is packed: the fcu calls it between
+    polls of the HIL socket, so a burst of stream messages never holds up the plant's next step. `send` and
+    `drain` empty the outbox first, so a link's frames leave in the order they were packed (sequence numbers).
+    """
 
     def __init__(self, link: Link, remote: Address | None, name: str) -> None:
         self.link, self.remote, self.name = link, remote, name
         self.peers: dict[Address, float] = {}
+        self._outbox: deque[tuple[list, list[Address]]] = deque()
+        self._packed: list[bytes] = []            # frames of the outbox's first batch packed so far
 
     def prune(self, now: float, peer_t: float) -> None:
         """Forget peers silent for longer than peer_t."""
@@ -60,11 +68,38 @@ class GroundLink:
         return t
 
     def send(self, msgs: list, addrs: list[Address]) -> None:
+        """Pack msgs and send them as one datagram to each of addrs, now (after what is queued)."""
         if not msgs or not addrs:
             return
+        self.drain()
         data = b"".join(hil.pack(self.link.mav, m) for m in msgs)
         for a in addrs:
             self.link.send(data, a)
+
+    def queue(self, msgs: list, addrs: list[Address]) -> None:
+        """Leave msgs for `work` to pack and send to addrs."""
+        if msgs and addrs:
+            self._outbox.append((msgs, addrs))
+
+    @property
+    def pending(self) -> bool:
+        return bool(self._outbox)
+
+    def work(self) -> None:
+        """Pack the next queued message; send its batch when that was the batch's last."""
+        msgs, addrs = self._outbox[0]
+        self._packed.append(hil.pack(self.link.mav, msgs[len(self._packed)]))
+        if len(self._packed) == len(msgs):
+            self._outbox.popleft()
+            data = b"".join(self._packed)
+            self._packed = []
+            for a in addrs:
+                self.link.send(data, a)
+
+    def drain(self) -> None:
+        """Pack and send everything queued."""
+        while self._outbox:
+            self.work()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -288,13 +323,13 @@ class FcuProcess:
         if self.ctl_log is not None:
             self.ctl_log.log_step(meas.time_us, diag.euler_c, diag.Omega_c, target.q, tau_c, omega_c,
                                   diag.nn_delta, diag.sigma1, diag.sigma2, self.load)
-        tel = Telemetry(meas.time_us, meas, euler_from_quat(core[:4]), omega_c, tau_c, diag.nn_delta, self.load)
+        tel = Telemetry(meas.time_us, meas, core[:4], omega_c, tau_c, diag.nn_delta, self.load)
         msgs = g.streams(tel)
         if msgs:
             now = time.monotonic()
             pt = g.params.values["GND_PEER_T"]
             for gl in self.glinks:
-                gl.send(msgs, gl.targets(now, pt))
+                gl.queue(msgs, gl.targets(now, pt))      # packed and sent between polls of the HIL socket
 
     # -- ground --
 
@@ -389,12 +424,17 @@ class FcuProcess:
         next_status = t0 + status_s if status_s > 0 else math.inf
         spin = 0.0
         ctl.warm()                      # compiled before pairing: a first step that compiles would look a stall
+        glinks = self.glinks
         while not self.stop.requested:
-            frames, addr = self.hil.recv(0.01, spin)
+            out = next((gl for gl in glinks if gl.pending), None)
+            # with stream frames to pack, only poll the HIL socket: they are packed one per empty poll
+            frames, addr = self.hil.recv(0.01, spin) if out is None else self.hil.recv(0.0)
             now = time.monotonic()
             if addr is not None:
                 spin = SPIN_S if now - self.watch.last_heard < 0.001 else 0.0
                 self._on_hil(frames, addr, now)
+            elif out is not None:
+                out.work()
             elif self.paired is not None and (silence := self.watch.check(now)) is not None:
                 self._on_plant_lost(now, silence)
             if now >= next_poll:
@@ -411,6 +451,8 @@ class FcuProcess:
         return self.finish(time.monotonic() - t0)
 
     def finish(self, wall: float) -> int:
+        for gl in self.glinks:                           # queued stream frames go out before the counts are taken
+            gl.drain()
         summary = {"process": "fcu", "system": self.sysid, "sim_time_s": self.t_us * 1e-6, "wall_s": wall,
                    **asdict(self.stats), "bad_frames": self.hil.counters.bad_frames,
                    "ground": asdict(self.ground.counters), "hil_link": asdict(self.hil.counters),

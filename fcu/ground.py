@@ -18,6 +18,7 @@ import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -163,11 +164,16 @@ class Telemetry:
 
     time_us: int
     meas: hil.Measurement                  # the wire measurement (FRD/NED)
-    euler_thesis: np.ndarray               # rad, thesis frame (from the measured quaternion)
+    quat: np.ndarray                       # [w,x,y,z] measured attitude, thesis frames (body FLU -> world NWU)
     omega_c: np.ndarray                    # rad/s, rotor speed commands
     tau_c: np.ndarray                      # N m, joint torque commands
     nn_delta: np.ndarray                   # N m, thesis body frame
     load: float                            # control-step compute time / 2.5 ms
+
+    @cached_property
+    def euler_thesis(self) -> np.ndarray:
+        """rad, thesis frame, of `quat` (computed when a stream needs it, not on every step)."""
+        return euler_from_quat(self.quat)
 
 
 @dataclass
@@ -439,6 +445,7 @@ class Ground:
         else:
             return DENIED, []
         self._next_due.pop(mid, None)
+        self._next_any = -1
         return ACCEPTED, []
 
     def autopilot_version(self) -> mav.MAVLink_message:
@@ -512,24 +519,34 @@ class Ground:
     # -- streams on simulated time --
 
     _last_tel: Telemetry | None = None
+    _next_any: float = -1                   # µs: the earliest stream due (-1: look at every stream)
 
     def restart_streams(self) -> None:
         """Streams due again from the next step (a new plant started its simulated time again at 0)."""
         self._next_due.clear()
+        self._next_any = -1
 
     def streams(self, tel: Telemetry) -> list[mav.MAVLink_message]:
-        """The stream messages due at tel.time_us (each stream at its rate, on simulated time)."""
+        """The stream messages due at tel.time_us (each stream at its rate, on simulated time).
+
+        Rates change through `set_message_interval` (or `restart_streams`), which makes the next call look again.
+        """
         self._last_tel = tel
         t = tel.time_us
+        if t < self._next_any:                  # nothing due before then (most steps)
+            return []
         out: list[mav.MAVLink_message] = []
+        nxt = math.inf
         for mid, rate in self.rates.items():
             if rate <= 0.0:
                 continue
             due = self._next_due.get(mid)
             if due is None or t >= due:
                 period = int(round(1e6 / rate))
-                self._next_due[mid] = (t // period + 1) * period
+                due = self._next_due[mid] = (t // period + 1) * period
                 out.extend(self.stream_message(mid, tel))
+            nxt = min(nxt, due)
+        self._next_any = nxt
         return out
 
     def stream_message(self, mid: int, tel: Telemetry) -> list[mav.MAVLink_message]:
