@@ -235,6 +235,26 @@ def arm_points(model: Model, q: np.ndarray, payload_offset: np.ndarray | None = 
     return pts
 
 
+def arm_points_rows(model: Model, Q: np.ndarray) -> np.ndarray:
+    """`arm_points` for every row of joint angles Q (K, N) at once: (K, N+1, 3), body frame (for the recorder)."""
+    Qa = np.asarray(Q, dtype=float)
+    if Qa.ndim != 2 or Qa.shape[1] != model.n_links or not np.all(np.isfinite(Qa)):
+        raise ValueError(f"Q: expected finite joint angles of shape (K, {model.n_links}), got {Qa.shape}")
+    K, n = Qa.shape
+    pts = np.zeros((K, n + 1, 3))
+    R_0i = np.broadcast_to(np.eye(3), (K, 3, 3))
+    origin = np.zeros((K, 3))
+    for i in range(n):
+        c, s = np.cos(Qa[:, i]), np.sin(Qa[:, i])
+        C = np.zeros((K, 3, 3))
+        C[:, 0, 0], C[:, 0, 1], C[:, 1, 0], C[:, 1, 1], C[:, 2, 2] = c, s, -s, c, 1.0
+        origin = origin + R_0i @ model.link_p[i]
+        R_0i = R_0i @ np.swapaxes(C @ model.link_R0[i], 1, 2)
+        pts[:, i] = origin
+    pts[:, n] = origin + R_0i @ np.array([model.link_length[-1], 0.0, 0.0])
+    return pts
+
+
 def warm() -> None:
     """Compile (or load from cache) the plant kernels with the argument types the hot path uses."""
     from plant.model import default_model

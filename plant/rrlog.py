@@ -44,7 +44,7 @@ import numpy as np
 import rerun as rr
 
 from plant import hil
-from plant.dynamics import arm_points
+from plant.dynamics import arm_points_rows
 from plant.frames import euler_from_quat
 from plant.model import Model
 from plant.state import Layout
@@ -432,7 +432,7 @@ class TruthLogger(_Batched):
                               columns=rr.Transform3D.columns(translation=pos, quaternion=quat[:, [1, 2, 3, 0]]))
         self.rec.send_columns(CHASE, indexes=idx, columns=rr.Transform3D.columns(translation=pos))
         self.rec.send_columns(TRAIL, indexes=idx, columns=rr.Points3D.columns(positions=pos))
-        arms = np.stack([hil.vec_to_mav(arm_points(self.model, x[k, lay.q]).T).T for k in ks])
+        arms = arm_points_rows(self.model, x[ks][:, lay.q]) * np.array([1.0, -1.0, -1.0])   # body FRD
         self.rec.send_columns(ARM, indexes=idx, columns=rr.LineStrips3D.columns(strips=arms))
         for j, k in enumerate(ks):
             h = bool(held[k])

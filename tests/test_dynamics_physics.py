@@ -213,3 +213,14 @@ def test_a_diverging_step_raises_instead_of_returning_nan(model: Model) -> None:
     # THEN the step says so, never returns a non-finite state
     with pytest.raises(dynamics.Diverged, match="non-finite"):
         dynamics.step(model, x, np.zeros(4), np.zeros(2), 0)
+
+
+def test_arm_points_rows_is_arm_points_on_every_row(model: Model, rng) -> None:
+    # GIVEN random joint angles WHEN forward kinematics runs on all rows at once (the recorder's batch)
+    Q = rng.uniform(-3, 3, (50, model.n_links))
+    P = dynamics.arm_points_rows(model, Q)
+    # THEN each row is what the one-configuration function gives
+    for k in range(Q.shape[0]):
+        np.testing.assert_allclose(P[k], dynamics.arm_points(model, Q[k]), atol=1e-12)
+    with pytest.raises(ValueError, match="Q"):
+        dynamics.arm_points_rows(model, np.zeros((3, model.n_links + 1)))
