@@ -64,7 +64,11 @@ def echo_plant(port: int, steps: int) -> None:
 
 
 def echo_fcu(port: int) -> None:
-    """The fcu's loop without control: decode the three frames, answer zeros with the same time_usec."""
+    """The fcu's loop without control: decode the three frames, answer zeros with the same time_usec.
+
+    The fcu's transport work, all of it: the parse, `decode_measurement`, `encode_controls_msg`, the send. (The
+    conversion to the thesis' frames is part of the fcu's control call, `fcu.controller.wire_step`.)
+    """
     link = Link(("127.0.0.1", 0), 1, hil.COMP_FCU, lean=True)
     link.send(hil.pack(link.mav, link.mav.heartbeat_encode(2, 0, 0, 0, 0)), ("127.0.0.1", port))
     zeros = hil.encode_controls(np.zeros(4), np.zeros(2), False)
@@ -77,7 +81,6 @@ def echo_fcu(port: int) -> None:
         by = {m.get_type(): m for m in frames}
         if all(t in by for t in hil.FRAME_TYPES):
             m = hil.decode_measurement(by["HIL_SENSOR"], by["HIL_STATE_QUATERNION"], by["DEBUG_FLOAT_ARRAY"], 2)
-            m.core_vector()
             link.send(hil.encode_controls_msg(link.mav, m.time_us, zeros, True), addr)
 
 
@@ -130,7 +133,7 @@ def run_real(seconds: float, rrd: bool = False) -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=2.0, help="approximate wall seconds per measurement")
-    ap.add_argument("--repeats", type=int, default=3,
+    ap.add_argument("--repeats", type=int, default=5,
                     help="(a), (b) and (c) are measured this many times, interleaved; the best of each is printed "
                          "(a shared machine's other load only ever slows a run down)")
     ap.add_argument("--role", choices=("echo-plant", "echo-fcu"), help=argparse.SUPPRESS)

@@ -304,20 +304,19 @@ class FcuProcess:
         if g.params.version != self._gains_version:
             self.controller.gains = gains_from_params(g.params.controller_values())
             self._gains_version = g.params.version
-        core = meas.core_vector()                       # [quat, w_B, p_W, v_W, arm]: p_W[2] is core[9]
-        g.in_flight = bool(core[9] > self._airborne_z)
         target = self.scenario.target(meas.time_us) if self.scenario is not None else g.target()
         c0 = time.perf_counter()
-        out, diag = self.controller.step(core, target)
+        # the control core on the wire's numbers, and the answer's controls (zeros unless armed), in one call
+        out, diag, controls, core = self.controller.wire_step(meas, target, g.armed)
         self.load = (time.perf_counter() - c0) / ctl.DT
-        omega_c, tau_c = (out.omega_c, out.tau_c) if g.armed else (np.zeros(4), np.zeros(self.model.n_links))
-        controls = hil.encode_controls(omega_c, tau_c, out.gripper)
         self.last_answer = hil.encode_controls_msg(self.hil.mav, meas.time_us, controls, g.armed)
         self.last_t = meas.time_us
         self.t_us = meas.time_us
         self.hil.send(self.last_answer, self.paired)
         self.stats.steps += 1
         # the answer is out: what follows overlaps with the plant's step, off the lockstep's critical path
+        g.in_flight = bool(core[9] > self._airborne_z)  # core: [quat, w_B, p_W, v_W, arm]; p_W[2] is core[9]
+        omega_c, tau_c = (out.omega_c, out.tau_c) if g.armed else (np.zeros(4), np.zeros(self._n_links))
         if diag.fallback_tripped:
             self._on_fallback(meas.time_us, diag.fallback_reason, diag.fallback_text)
         if self.ctl_log is not None:

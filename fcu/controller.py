@@ -26,7 +26,7 @@ import numpy as np
 from fcu import kernels as K
 from fcu.params import Gains
 from plant.dynamics import DT_US
-from plant.hil import TAU_MAX, CoreMeasurement
+from plant.hil import N_CONTROLS, OMEGA_MAX, TAU_MAX, CoreMeasurement, Measurement
 from plant.model import Model, default_model
 
 DT = DT_US * 1e-6                # s, the control period
@@ -328,6 +328,34 @@ def _step(packed: np.ndarray, V0: np.ndarray, model_args: tuple, n: int, state: 
     return ControllerState(s_out), Output(out[:4], out[4:], bool(target.gripper)), Diag(diag)
 
 
+def wire_step(state: ControllerState, gains: Gains, meas: Measurement, target: Target, armed: bool = True,
+              nominal: Nominal | None = None, dt: float = DT
+              ) -> tuple[ControllerState, Output, Diag, np.ndarray, np.ndarray]:
+    """`step` from the wire measurement to the wire answer: (state, output, diag, controls, core vector).
+
+    The same numbers as `step(state, gains, meas.core_vector(), target)` followed by
+    `plant.hil.encode_controls(out.omega_c, out.tau_c, target.gripper)` (zeros for the rotors and joints unless
+    armed), in one compiled call (`fcu.kernels.wire_kernel`): the lockstep fcu and the in-process path both
+    step through it. controls: float32[16] for HIL_ACTUATOR_CONTROLS; core: `meas.core_vector()`.
+    """
+    nom = nominal or default_nominal()
+    return _wire_step(gains.packed, gains.V0, nom.kernel_args(dt), nom.model.n_links, state, meas, target, armed)
+
+
+def _wire_step(packed: np.ndarray, V0: np.ndarray, model_args: tuple, n: int, state: ControllerState,
+               meas: Measurement, target: Target, armed: bool
+               ) -> tuple[ControllerState, Output, Diag, np.ndarray, np.ndarray]:
+    s_out = np.empty_like(state.x)
+    out = np.empty(4 + n)
+    diag = np.empty(K.DIAG_SIZE)
+    core = np.empty(13 + 3 * n)
+    controls = np.empty(N_CONTROLS, dtype=np.float32)
+    g = bool(target.gripper)
+    K.wire_kernel(packed, V0, *model_args, state.x, meas.quat, meas.rates, meas.lat, meas.lon, meas.alt, meas.vel,
+                  meas.arm, target.vector, bool(armed), g, OMEGA_MAX, s_out, out, diag, core, controls)
+    return ControllerState(s_out), Output(out[:4], out[4:], g), Diag(diag), controls, core
+
+
 class Controller:
     """A thin holder of the controller state for process shells: `step(meas, target)`, `reset()`.
 
@@ -360,6 +388,13 @@ class Controller:
         self.state, out, diag = _step(self._packed, self._V0, self._model_args, self._n, self.state, meas, target)
         return out, diag
 
+    def wire_step(self, meas: Measurement, target: Target, armed: bool = True
+                  ) -> tuple[Output, Diag, np.ndarray, np.ndarray]:
+        """`wire_step` on the held state; keeps the new state. (output, diag, controls float32[16], core vector)."""
+        self.state, out, diag, controls, core = _wire_step(self._packed, self._V0, self._model_args, self._n,
+                                                           self.state, meas, target, armed)
+        return out, diag, controls, core
+
 
 def warm() -> None:
     """Compile (or load from cache) the control kernel with the argument types the hot path uses."""
@@ -369,4 +404,6 @@ def warm() -> None:
 
     ctl = Controller(gains_from_params(defaults()))
     model = ctl.nominal.model
-    ctl.step(measure(plant_initial_state(model), 0, model.n_links).core(), level_target(model.n_links))
+    m = measure(plant_initial_state(model), 0, model.n_links)
+    ctl.step(m.core(), level_target(model.n_links))
+    ctl.wire_step(m, level_target(model.n_links), True)

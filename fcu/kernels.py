@@ -33,6 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
+from plant.hil import COS_HOME_LAT, EARTH_RADIUS_M, GRIPPER_CHANNEL, HOME_ALT_M, HOME_LAT_DEG, HOME_LON_DEG
 from plant.kernels import ab_kernel, mixer_inverse
 
 # --- gain vector (packed once per Gains by `pack_gains`) --------------------------------------------------------
@@ -520,3 +521,43 @@ def control_kernel(G, V0, I6, R0, p, rotor, tau_max, I0, I0inv, m_total, grav, d
     diag[D_NONFINITE] = nonfinite
     diag[D_FB_REASON] = s_out[S_FB_REASON]
     diag[D_FB_TRIP] = trip
+
+
+@njit(cache=True)
+def wire_kernel(G, V0, I6, R0, p, rotor, tau_max, I0, I0inv, m_total, grav, dt, s, quat32, rates32, lat, lon, alt,
+                vel16, arm32, tgt, armed, gripper, omega_max, s_out, out, diag, core, controls):
+    """The fcu's whole step from the wire's numbers to the wire's answer: one call on the lockstep's critical path.
+
+    1. core = the measurement in the thesis' frames, float64 (what `plant.hil.Measurement.core_vector` computes,
+       operation for operation): quat32 [w,x,y,z] FRD->NED, rates32 FRD, lat/lon degE7, alt mm, vel16 cm/s NED,
+       arm32 [q, q_dot, tau].
+    2. `control_kernel` on it (writes s_out, out, diag).
+    3. controls (float32[16]) = `plant.hil.encode_controls` of out (zeros unless armed), the gripper flag.
+    """
+    core[0] = np.float64(quat32[0])
+    core[1] = np.float64(quat32[1])
+    core[2] = -np.float64(quat32[2])
+    core[3] = -np.float64(quat32[3])
+    core[4] = np.float64(rates32[0])
+    core[5] = -np.float64(rates32[1])
+    core[6] = -np.float64(rates32[2])
+    core[7] = math.radians(lat * 1e-7 - HOME_LAT_DEG) * EARTH_RADIUS_M
+    core[8] = -(math.radians(lon * 1e-7 - HOME_LON_DEG) * EARTH_RADIUS_M * COS_HOME_LAT)
+    core[9] = alt * 1e-3 - HOME_ALT_M
+    core[10] = np.float64(vel16[0]) * 0.01
+    core[11] = -(np.float64(vel16[1]) * 0.01)
+    core[12] = -(np.float64(vel16[2]) * 0.01)
+    for i in range(arm32.shape[0]):
+        core[13 + i] = np.float64(arm32[i])
+    control_kernel(G, V0, I6, R0, p, rotor, tau_max, I0, I0inv, m_total, grav, dt, s, core, tgt, s_out, out, diag)
+    n = out.shape[0] - 4
+    for i in range(controls.shape[0]):
+        controls[i] = 0.0
+    if armed:
+        for i in range(4):
+            v = out[i] / omega_max
+            controls[i] = 0.0 if v < 0.0 else (1.0 if v > 1.0 else v)
+        for i in range(n):
+            v = out[4 + i] / tau_max
+            controls[4 + i] = -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
+    controls[GRIPPER_CHANNEL] = 1.0 if gripper else 0.0

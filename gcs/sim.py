@@ -1,7 +1,8 @@
 """The fast in-process simulation path: plant core + fcu core at 400 Hz, rounded exactly as on the wire.
 
 Each control step k (t_k = k * 2500 µs) does what the two processes do over MAVLink, with the same functions:
-true state x -> `plant.hil.measure` -> `.core_vector()` -> `fcu.controller.step` -> `plant.hil.encode_controls` ->
+true state x -> `plant.hil.measure` -> `fcu.controller.wire_step` (the measurement's core vector, `step`,
+`plant.hil.encode_controls`, in the one compiled call the fcu process makes) ->
 `plant.hil.decode_controls` -> one RK4 plant step with the commands held (`plant.dynamics.Plant`, which shares
 its arithmetic with `plant.dynamics.step`). The score sample (Euler error against the raw command) is taken from
 the true state at the start of the step. So a trajectory recorded by the plant process over the wire must match
@@ -161,9 +162,9 @@ def run(scenario_name: str, controller: str = "baseline", duration_s: float = 20
         target = fs.target(t_us)
         EC[k] = target.euler                                     # the raw command
         c0 = time.perf_counter()
-        cs, out, diag = ctl.step(cs, gains, m.core_vector(), target, nominal)
+        cs, out, diag, controls, _ = ctl.wire_step(cs, gains, m, target, True, nominal)
         LD[k] = (time.perf_counter() - c0) / ctl.DT
-        wc, tc, grip = hil.decode_controls(hil.encode_controls(out.omega_c, out.tau_c, out.gripper), n)
+        wc, tc, grip = hil.decode_controls(controls, n)
         res = plant.step(x, wc, tc, t_us, ps.payload_inertia(model, t_us, grip))
         x = res.x
         D[k] = diag.d

@@ -37,7 +37,7 @@ GRIPPER_CHANNEL = 6
 INT16_MAX = 32767
 _ZERO3_F32 = np.zeros(3, dtype=np.float32)
 _ZERO3_F32.setflags(write=False)
-_COS_HOME_LAT = math.cos(math.radians(HOME_LAT_DEG))
+COS_HOME_LAT = math.cos(math.radians(HOME_LAT_DEG))
 
 
 # --- frame conversions (the only place they are written) ----------------------------------------------------
@@ -77,7 +77,7 @@ def geodetic_from_world(p_W: np.ndarray) -> tuple[int, int, int]:
 def world_from_geodetic(lat_e7: int, lon_e7: int, alt_mm: int) -> np.ndarray:
     """Inverse of `geodetic_from_world` (world NWU position, m)."""
     north = math.radians(lat_e7 * 1e-7 - HOME_LAT_DEG) * EARTH_RADIUS_M
-    east = math.radians(lon_e7 * 1e-7 - HOME_LON_DEG) * EARTH_RADIUS_M * _COS_HOME_LAT
+    east = math.radians(lon_e7 * 1e-7 - HOME_LON_DEG) * EARTH_RADIUS_M * COS_HOME_LAT
     return np.array([north, -east, alt_mm * 1e-3 - HOME_ALT_M])
 
 
@@ -134,7 +134,7 @@ class Measurement(NamedTuple):
         r = self.rates.tolist()
         v = self.vel.tolist()
         north = math.radians(self.lat * 1e-7 - HOME_LAT_DEG) * EARTH_RADIUS_M
-        east = math.radians(self.lon * 1e-7 - HOME_LON_DEG) * EARTH_RADIUS_M * _COS_HOME_LAT
+        east = math.radians(self.lon * 1e-7 - HOME_LON_DEG) * EARTH_RADIUS_M * COS_HOME_LAT
         return np.array([q[0], q[1], -q[2], -q[3], r[0], -r[1], -r[2], north, -east,
                          self.alt * 1e-3 - HOME_ALT_M, v[0] * 0.01, -(v[1] * 0.01), -(v[2] * 0.01),
                          *self.arm.tolist()])

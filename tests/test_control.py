@@ -419,3 +419,36 @@ def test_kernel_euler_matches_plant_frames():
         qt /= np.linalg.norm(qt)
         K.euler_from_quat(qt, out)
         assert np.allclose(out, euler_from_quat(qt), atol=1e-15)
+
+
+@pytest.mark.parametrize("armed", [True, False])
+def test_wire_step_is_step_on_core_vector_then_encode_controls(armed):
+    # GIVEN random wire measurements and targets, the NN on, a state carried over many steps
+    from plant import hil
+    from plant.state import Layout, initial_state
+    model = default_model()
+    lay = Layout(model.n_links)
+    rng = np.random.default_rng(7)
+    gains = fp.gains_from_params({"NN_ENABLE": 1.0})
+    s_ref = s_wire = ctl.initial_state(model.n_links)
+    for k in range(300):
+        x = initial_state(model)
+        x[lay.p_W] = rng.uniform(-30, 30, 3) + [0, 0, 40]
+        x[lay.v_W] = rng.uniform(-5, 5, 3)
+        qt = rng.standard_normal(4) * [4, 1, 1, 1]
+        x[lay.quat] = qt / np.linalg.norm(qt)
+        x[lay.w_B] = rng.uniform(-2, 2, 3)
+        x[lay.q] = rng.uniform(-1, 1, 2)
+        m = hil.measure(x, k * 2500, model.n_links)
+        tgt = ctl.Target(euler=rng.uniform(-0.5, 0.5, 3), thrust=None if k % 2 else float(rng.uniform(0, 1)),
+                         q=rng.uniform(-1, 1, 2), gripper=bool(k % 3 == 0))
+        # WHEN the fused wire step runs, and the pure step on the core vector followed by the contract's encoding
+        s_wire, out, diag, controls, core = ctl.wire_step(s_wire, gains, m, tgt, armed)
+        s_ref, out_r, diag_r = ctl.step(s_ref, gains, m.core_vector(), tgt)
+        enc = (hil.encode_controls(out_r.omega_c, out_r.tau_c, tgt.gripper) if armed
+               else hil.encode_controls(np.zeros(4), np.zeros(2), tgt.gripper))
+        # THEN every number is the same, bit for bit
+        assert core.tobytes() == m.core_vector().tobytes()
+        assert s_wire.x.tobytes() == s_ref.x.tobytes() and diag.d.tobytes() == diag_r.d.tobytes()
+        assert out.omega_c.tobytes() == out_r.omega_c.tobytes() and out.tau_c.tobytes() == out_r.tau_c.tobytes()
+        assert controls.dtype == np.float32 and controls.tobytes() == enc.tobytes(), k
