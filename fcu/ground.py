@@ -15,6 +15,7 @@ conversions come from `plant.hil` (the HIL contract): nothing is converted here 
 from __future__ import annotations
 
 import math
+import struct
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -592,6 +593,34 @@ class Ground:
             self.params.set(k, v)
 
 
+# MAVLink FTP (FILE_TRANSFER_PROTOCOL): the vehicle has no file system. MAVProxy asks for "@PARAM/param.pck" over
+# FTP before it falls back to the parameter protocol; answering at once (instead of timing out after ~10 s) makes
+# `param fetch` start right away. Payload: seq u16, session u8, opcode u8, size u8, req_opcode u8, burst_complete
+# u8, padding u8, offset u32, data[239] (mavlink.io/en/services/ftp.html).
+FTP_ACK, FTP_NAK = 128, 129
+FTP_TERMINATE, FTP_RESET = 1, 2
+FTP_ERR_UNKNOWN_COMMAND, FTP_ERR_FILE_NOT_FOUND = 7, 10
+FTP_PATH_OPS = frozenset((3, 4, 6, 8, 9, 10, 11, 12, 13, 14, 16))   # list, open, create, remove, rename, crc ...
+
+
+def ftp_reply(payload: bytes | list[int]) -> bytes:
+    """The FTP server's answer to one request payload: ACK for session resets, else NAK (no such file / op)."""
+    req = bytes(bytearray(payload))[:12].ljust(12, b"\0")
+    seq, session, opcode = struct.unpack_from("<HBB", req)
+    if opcode in (FTP_TERMINATE, FTP_RESET):
+        head, data = struct.pack("<HBBBBBBI", (seq + 1) & 0xFFFF, session, FTP_ACK, 0, opcode, 0, 0, 0), b""
+    else:
+        err = FTP_ERR_FILE_NOT_FOUND if opcode in FTP_PATH_OPS else FTP_ERR_UNKNOWN_COMMAND
+        head, data = struct.pack("<HBBBBBBI", (seq + 1) & 0xFFFF, session, FTP_NAK, 1, opcode, 0, 0, 0), bytes([err])
+    return (head + data).ljust(251, b"\0")
+
+
+def _ftp(self: Ground, m: object, now: float, t_us: int) -> list[Out]:
+    reply = mav.MAVLink_file_transfer_protocol_message(0, m.get_srcSystem(), m.get_srcComponent(),
+                                                       list(ftp_reply(m.payload)))
+    return [Out(reply)]
+
+
 _HANDLERS = {
     "SET_ATTITUDE_TARGET": Ground._set_attitude_target,
     "COMMAND_LONG": Ground._command,
@@ -602,4 +631,5 @@ _HANDLERS = {
     "MISSION_REQUEST_LIST": Ground._mission_list,
     "TIMESYNC": Ground._timesync,
     "HEARTBEAT": Ground._heartbeat,
+    "FILE_TRANSFER_PROTOCOL": _ftp,
 }

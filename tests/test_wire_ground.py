@@ -149,3 +149,28 @@ def test_every_command_is_acknowledged(g):
 def test_mission_count_zero(g):
     out = g.handle(_roundtrip(mav.MAVLink_mission_request_list_message(1, 1, 0)), NOW)
     assert [o.msg.count for o in out if o.msg.get_type() == "MISSION_COUNT"] == [0]
+
+
+def test_mavlink_ftp_is_answered_at_once_no_files():
+    # GIVEN MAVProxy's first parameter request: OpenFileRO "@PARAM/param.pck" over MAVLink FTP (seq 7, session 0)
+    import struct
+    g = Ground(sysid=1, n_links=2)
+    name = b"@PARAM/param.pck?withdefaults=1"
+    req = struct.pack("<HBBBBBBI", 7, 0, 4, len(name), 0, 0, 0, 0) + name
+    msg = _roundtrip(mav.MAVLink_file_transfer_protocol_message(0, 1, 1, list(req.ljust(251, b"\0"))))
+    # WHEN the fcu handles it
+    (out,) = g.handle(msg, NOW)
+    r = out.msg
+    seq, session, opcode, size, req_opcode = struct.unpack_from("<HBBBB", bytes(r.payload))
+    # THEN it answers the sender with a NAK "file not found" for that request (the next sequence number)
+    assert (r.target_system, r.target_component) == (255, 190)
+    assert (seq, session, opcode, size, req_opcode, r.payload[12]) == (8, 0, 129, 1, 4, 10)
+    # AND a session reset is acknowledged, an unknown opcode refused as such
+    reset = _roundtrip(mav.MAVLink_file_transfer_protocol_message(0, 1, 1, list(struct.pack(
+        "<HBBBBBBI", 9, 0, 2, 0, 0, 0, 0, 0).ljust(251, b"\0"))))
+    (ack,) = g.handle(reset, NOW)
+    assert struct.unpack_from("<HBBBB", bytes(ack.msg.payload)) == (10, 0, 128, 0, 2)
+    odd = _roundtrip(mav.MAVLink_file_transfer_protocol_message(0, 1, 1, list(struct.pack(
+        "<HBBBBBBI", 11, 0, 99, 0, 0, 0, 0, 0).ljust(251, b"\0"))))
+    (nak,) = g.handle(odd, NOW)
+    assert struct.unpack_from("<HBBBB", bytes(nak.msg.payload))[2:] == (129, 1, 99) and nak.msg.payload[12] == 7
