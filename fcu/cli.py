@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import math
 import sys
@@ -423,6 +424,9 @@ class FcuProcess:
         next_status = t0 + status_s if status_s > 0 else math.inf
         spin = 0.0
         ctl.warm()                      # compiled before pairing: a first step that compiles would look a stall
+        gc.collect()
+        gc.freeze()                     # what start-up built is never scanned again: a full collection of the
+                                        # ~150k objects of numba, numpy and pymavlink would stall a step ~40 ms
         glinks = self.glinks
         while not self.stop.requested:
             out = next((gl for gl in glinks if gl.pending), None)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import math
 import signal
@@ -33,6 +34,15 @@ class LinkStats:
     rejected: int = 0         # frames from an unpaired address, or answers for a future step, or bad bytes
     stalls: int = 0
     pairings: int = 0
+
+
+@dataclass
+class Pacing:
+    """How closely simulated time followed wall time at a finite --speed (each step's start against its due time)."""
+
+    max_late_ms: float = 0.0      # the latest a step started after its wall-clock due time
+    late_10ms: int = 0            # steps that started more than 10 ms late
+    rebased: int = 0              # falls behind of more than 0.25 s (a stall): paced from there on
 
 
 class Stop:
@@ -117,6 +127,7 @@ class PlantProcess:
         self.core = PlantCore(model, initial_state(model, on_ground=args.on_ground), sc)
         self.link = Link((args.bind, port), self.sysid, hil.COMP_PLANT, "plant HIL port", lean=True)
         self.stats = LinkStats()
+        self.pacing = Pacing()
         self.peer: Address | None = None
         self.peer_sys: int | None = None
         self.last_heard = 0.0
@@ -243,6 +254,9 @@ class PlantProcess:
         end_us = None if self.duration is None else int(round(self.duration * 1e6))
         from plant.dynamics import warm
         warm()                          # compiled before pairing: a first step that compiles would look a stall
+        gc.collect()
+        gc.freeze()                     # what start-up built is never scanned again: a full collection of the
+                                        # ~150k objects of numba, numpy and pymavlink would stall a step ~40 ms
         if not self.wait_for_fcu():
             return self.finish(0.0)
         t0 = self.t_start = time.monotonic()
@@ -255,8 +269,13 @@ class PlantProcess:
                 lag = due - time.monotonic()
                 if lag > 0:
                     time.sleep(lag)
-                elif lag < -0.25:                       # fell behind (a stall): pace from here on
+                    lag = due - time.monotonic()
+                pc = self.pacing
+                pc.max_late_ms = max(pc.max_late_ms, -lag * 1e3)   # how far behind wall time the step starts
+                pc.late_10ms += lag < -0.010
+                if lag < -0.25:                                 # fell behind (a stall): pace from here on
                     t0, base_us = time.monotonic(), t_us
+                    pc.rebased += 1
             meas = core.measurement()
             controls = self.exchange(hil.encode_measurement(self.link.mav, meas), t_us, self._record)
             if controls is None:
@@ -307,8 +326,12 @@ class PlantProcess:
         summary = {"process": "plant", "system": self.sysid, "sim_time_s": self.core.t_us * 1e-6,
                    "wall_s": wall, "steps_per_s": c.steps / wall if wall > 0 else 0.0, "steps_per_s_steady": steady,
                    **asdict(c), **asdict(self.stats), "bad_frames": self.link.counters.bad_frames,
-                   "trajectory": self.args.trajectory}
-        self.log("summary: " + self.status(wall) + f"  wall={wall:.2f} s  steps/s={summary['steps_per_s']:.0f}")
+                   "trajectory": self.args.trajectory,
+                   "pacing": asdict(self.pacing) if self.args.speed != float("inf") else None}
+        pace = "" if self.args.speed == float("inf") else (
+            f"  pacing: max late {self.pacing.max_late_ms:.1f} ms, {self.pacing.late_10ms} steps > 10 ms late")
+        self.log("summary: " + self.status(wall) + f"  wall={wall:.2f} s  steps/s={summary['steps_per_s']:.0f}"
+                 + pace)
         if self.args.summary:
             with open(self.args.summary, "w") as f:
                 json.dump(summary, f, indent=1)
