@@ -28,6 +28,7 @@ from plant.watchdog import PeerWatch, Step, classify
 HIL_PORT, GCS_PORT, GCS_REMOTE, API_PORT, API_REMOTE = 4560, 18570, 14550, 14580, 14540
 TLOG_ONCE_S = 0.002              # wall: a frame repeated within this is the same message sent to another peer
 GROUND_POLL_S = 0.005            # wall: how often the ground links are drained while the HIL link is busy
+OUTBOX_MAX = 32                  # stream batches a ground link holds for idle polls before it sends them at once
 GROUND_BURST = 64                # datagrams read per ground link per poll (a flood cannot starve the HIL link)
 
 
@@ -78,8 +79,10 @@ class GroundLink:
             self.link.send(data, a)
 
     def queue(self, msgs: list, addrs: list[Address]) -> None:
-        """Leave msgs for `work` to pack and send to addrs."""
+        """Leave msgs for `work` to pack and send to addrs (sent now if OUTBOX_MAX batches already wait)."""
         if msgs and addrs:
+            if len(self._outbox) >= OUTBOX_MAX:          # streams faster than the idle polls pack them: catch up
+                self.drain()
             self._outbox.append((msgs, addrs))
 
     @property

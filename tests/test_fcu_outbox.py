@@ -73,3 +73,22 @@ def test_streams_keep_their_rates_on_simulated_time_and_follow_a_new_interval():
         g.handle(frame, 100.0, 800 * 2500)
     c = run(800, 1200)
     assert c["ATTITUDE"] == 100 and "SYS_STATUS" not in c
+
+
+def test_outbox_stays_bounded_when_nothing_drains_it():
+    rx, gl = _pair()
+    try:
+        # GIVEN batches queued faster than any idle poll packs them
+        from fcu.cli import OUTBOX_MAX
+        for _ in range(5 * OUTBOX_MAX):
+            gl.queue([_hb()], [rx.address])
+        # THEN the link never holds more than OUTBOX_MAX of them, and nothing was dropped on the way
+        assert len(gl._outbox) <= OUTBOX_MAX
+        gl.drain()
+        got = 0
+        while (r := rx.recv(0.2))[1] is not None:
+            got += len(r[0])
+        assert got == 5 * OUTBOX_MAX
+    finally:
+        rx.close()
+        gl.link.close()
