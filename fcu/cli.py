@@ -28,7 +28,7 @@ from plant.watchdog import PeerWatch, Step, classify
 HIL_PORT, GCS_PORT, GCS_REMOTE, API_PORT, API_REMOTE = 4560, 18570, 14550, 14580, 14540
 TLOG_ONCE_S = 0.002              # wall: a frame repeated within this is the same message sent to another peer
 GROUND_POLL_S = 0.005            # wall: how often the ground links are drained while the HIL link is busy
-OUTBOX_MAX = 32                  # stream batches a ground link holds for idle polls before it sends them at once
+OUTBOX_MAX = 32                  # stream batches that wait for idle polls before they are sent at once
 GROUND_BURST = 64                # datagrams read per ground link per poll (a flood cannot starve the HIL link)
 
 
@@ -44,20 +44,68 @@ class HilStats:
     stalls: int = 0
 
 
-class GroundLink:
-    """A bound ground port: its default remote, every peer heard within GND_PEER_T, and its outbox.
+class Outbox:
+    """Stream batches waiting to be packed, one message per idle poll of the HIL socket, for every link at once.
 
-    `send` packs and sends now. `queue` leaves a batch for `work`, which packs one message per call and sends
-    the batch (one datagram per peer, as `send` would) when its last message is packed: the fcu calls it between
-    polls of the HIL socket, so a burst of stream messages never holds up the plant's next step. `send` and
-    `drain` empty the outbox first, so a link's frames leave in the order they were packed (sequence numbers).
+    A batch is one message list for several ground links (each with its peers). `work` packs the batch's next
+    message for each of its links (each link's own sequence numbers and signing) and, after the last one, sends
+    the batch as one datagram per peer on every link together: the fcu calls it between polls of the HIL
+    socket, so a burst of stream frames never holds up the plant's next step, and the copies of a message on
+    the two links leave together (a .tlog writes it once). At most OUTBOX_MAX batches wait; a link's immediate
+    `send` drains the outbox first, so each link's frames leave in the order they were packed.
     """
 
-    def __init__(self, link: Link, remote: Address | None, name: str) -> None:
+    def __init__(self) -> None:
+        self._q: deque[tuple[list, list[tuple[GroundLink, list[Address]]]]] = deque()
+        self._packed: list[list[bytes]] = []       # per destination link: frames of the first batch packed so far
+
+    @property
+    def pending(self) -> bool:
+        return bool(self._q)
+
+    def __len__(self) -> int:
+        return len(self._q)
+
+    def put(self, msgs: list, dests: list[tuple[GroundLink, list[Address]]]) -> None:
+        """Leave msgs for `work` to pack and send to each (link, peers) of dests with any peers."""
+        dests = [(gl, addrs) for gl, addrs in dests if addrs]
+        if msgs and dests:
+            if len(self._q) >= OUTBOX_MAX:            # streams faster than the idle polls pack them: catch up
+                self.drain()
+            self._q.append((msgs, dests))
+
+    def work(self) -> None:
+        """Pack the first batch's next message for each of its links; send the batch when that was its last."""
+        msgs, dests = self._q[0]
+        if not self._packed:
+            self._packed = [[] for _ in dests]
+        j = len(self._packed[0])
+        for (gl, _), frames in zip(dests, self._packed, strict=True):
+            frames.append(hil.pack(gl.link.mav, msgs[j]))
+        if j + 1 == len(msgs):
+            self._q.popleft()
+            packed, self._packed = self._packed, []
+            for (gl, addrs), frames in zip(dests, packed, strict=True):
+                data = b"".join(frames)
+                for a in addrs:
+                    gl.link.send(data, a)
+
+    def drain(self) -> None:
+        """Pack and send everything waiting."""
+        while self._q:
+            self.work()
+
+
+class GroundLink:
+    """A bound ground port: its default remote, and every peer heard within GND_PEER_T.
+
+    `send` packs and sends now, after whatever the shared `outbox` holds (so frames leave in packing order).
+    """
+
+    def __init__(self, link: Link, remote: Address | None, name: str, outbox: Outbox | None = None) -> None:
         self.link, self.remote, self.name = link, remote, name
+        self.outbox = outbox
         self.peers: dict[Address, float] = {}
-        self._outbox: deque[tuple[list, list[Address]]] = deque()
-        self._packed: list[bytes] = []            # frames of the outbox's first batch packed so far
 
     def prune(self, now: float, peer_t: float) -> None:
         """Forget peers silent for longer than peer_t."""
@@ -70,40 +118,14 @@ class GroundLink:
         return t
 
     def send(self, msgs: list, addrs: list[Address]) -> None:
-        """Pack msgs and send them as one datagram to each of addrs, now (after what is queued)."""
+        """Pack msgs and send them as one datagram to each of addrs, now (after what the outbox holds)."""
         if not msgs or not addrs:
             return
-        self.drain()
+        if self.outbox is not None and self.outbox.pending:
+            self.outbox.drain()
         data = b"".join(hil.pack(self.link.mav, m) for m in msgs)
         for a in addrs:
             self.link.send(data, a)
-
-    def queue(self, msgs: list, addrs: list[Address]) -> None:
-        """Leave msgs for `work` to pack and send to addrs (sent now if OUTBOX_MAX batches already wait)."""
-        if msgs and addrs:
-            if len(self._outbox) >= OUTBOX_MAX:          # streams faster than the idle polls pack them: catch up
-                self.drain()
-            self._outbox.append((msgs, addrs))
-
-    @property
-    def pending(self) -> bool:
-        return bool(self._outbox)
-
-    def work(self) -> None:
-        """Pack the next queued message; send its batch when that was the batch's last."""
-        msgs, addrs = self._outbox[0]
-        self._packed.append(hil.pack(self.link.mav, msgs[len(self._packed)]))
-        if len(self._packed) == len(msgs):
-            self._outbox.popleft()
-            data = b"".join(self._packed)
-            self._packed = []
-            for a in addrs:
-                self.link.send(data, a)
-
-    def drain(self) -> None:
-        """Pack and send everything queued."""
-        while self._outbox:
-            self.work()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -188,8 +210,10 @@ class FcuProcess:
             for lk in links:
                 lk.close()
             raise
-        self.glinks = [GroundLink(g, ("127.0.0.1", args.gcs_remote) if args.gcs_remote else None, "ground"),
-                       GroundLink(a, ("127.0.0.1", ar) if ar else None, "api")]
+        self.outbox = Outbox()
+        self.glinks = [GroundLink(g, ("127.0.0.1", args.gcs_remote) if args.gcs_remote else None, "ground",
+                                  self.outbox),
+                       GroundLink(a, ("127.0.0.1", ar) if ar else None, "api", self.outbox)]
         self.signed = key is not None
         for i, gl in enumerate(self.glinks):
             if key is not None:
@@ -331,8 +355,8 @@ class FcuProcess:
         if msgs:
             now = time.monotonic()
             pt = g.params.values["GND_PEER_T"]
-            for gl in self.glinks:
-                gl.queue(msgs, gl.targets(now, pt))      # packed and sent between polls of the HIL socket
+            # packed and sent between polls of the HIL socket
+            self.outbox.put(msgs, [(gl, gl.targets(now, pt)) for gl in self.glinks])
 
     # -- ground --
 
@@ -430,17 +454,17 @@ class FcuProcess:
         gc.collect()
         gc.freeze()                     # what start-up built is never scanned again: a full collection of the
                                         # ~150k objects of numba, numpy and pymavlink would stall a step ~40 ms
-        glinks = self.glinks
+        outbox = self.outbox
         while not self.stop.requested:
-            out = next((gl for gl in glinks if gl.pending), None)
-            # with stream frames to pack, only poll the HIL socket: they are packed one per empty poll
-            frames, addr = self.hil.recv(0.01, spin) if out is None else self.hil.recv(0.0)
+            busy = outbox.pending
+            # with stream frames to pack, only poll the HIL socket: they are packed one message per empty poll
+            frames, addr = self.hil.recv(0.0) if busy else self.hil.recv(0.01, spin)
             now = time.monotonic()
             if addr is not None:
                 spin = SPIN_S if now - self.watch.last_heard < 0.001 else 0.0
                 self._on_hil(frames, addr, now)
-            elif out is not None:
-                out.work()
+            elif busy:
+                outbox.work()
             elif self.paired is not None and (silence := self.watch.check(now)) is not None:
                 self._on_plant_lost(now, silence)
             if now >= next_poll:
@@ -457,8 +481,7 @@ class FcuProcess:
         return self.finish(time.monotonic() - t0)
 
     def finish(self, wall: float) -> int:
-        for gl in self.glinks:                           # queued stream frames go out before the counts are taken
-            gl.drain()
+        self.outbox.drain()                              # queued stream frames go out before the counts are taken
         summary = {"process": "fcu", "system": self.sysid, "sim_time_s": self.t_us * 1e-6, "wall_s": wall,
                    **asdict(self.stats), "bad_frames": self.hil.counters.bad_frames,
                    "ground": asdict(self.ground.counters), "hil_link": asdict(self.hil.counters),

@@ -272,7 +272,7 @@ class Nominal:
     model: Model
     I0: np.ndarray                 # kg m^2, I0 = I_b (Assumption 1)
     I0inv: np.ndarray
-    m_total: float = 0.0           # kg, model.m_total (filled in by `of`)
+    m_total: float                 # kg, model.m_total
 
     @staticmethod
     def of(model: Model) -> Nominal:

@@ -599,26 +599,35 @@ class Ground:
 # u8, padding u8, offset u32, data[239] (mavlink.io/en/services/ftp.html).
 FTP_ACK, FTP_NAK = 128, 129
 FTP_TERMINATE, FTP_RESET = 1, 2
-FTP_ERR_UNKNOWN_COMMAND, FTP_ERR_FILE_NOT_FOUND = 7, 10
-FTP_PATH_OPS = frozenset((3, 4, 6, 8, 9, 10, 11, 12, 13, 14, 16))   # list, open, create, remove, rename, crc ...
+FTP_ERR_INVALID_SESSION, FTP_ERR_UNKNOWN_COMMAND, FTP_ERR_FILE_NOT_FOUND = 4, 7, 10
+FTP_PATH_OPS = frozenset((3, 4, 6, 8, 9, 10, 11, 12, 13, 14))   # list, open, create, remove, rename, crc, ...
+FTP_SESSION_OPS = frozenset((5, 7, 15))                          # read, write, burst read: need an open file
 
 
-def ftp_reply(payload: bytes | list[int]) -> bytes:
-    """The FTP server's answer to one request payload: ACK for session resets, else NAK (no such file / op)."""
+def ftp_reply(payload: bytes | list[int]) -> bytes | None:
+    """The FTP server's answer to one request payload: ACK for session resets, else a NAK saying why; None for an
+    ACK or NAK (a reply, not a request: never answered)."""
     req = bytes(bytearray(payload))[:12].ljust(12, b"\0")
     seq, session, opcode = struct.unpack_from("<HBB", req)
+    if opcode in (FTP_ACK, FTP_NAK):
+        return None
     if opcode in (FTP_TERMINATE, FTP_RESET):
         head, data = struct.pack("<HBBBBBBI", (seq + 1) & 0xFFFF, session, FTP_ACK, 0, opcode, 0, 0, 0), b""
     else:
-        err = FTP_ERR_FILE_NOT_FOUND if opcode in FTP_PATH_OPS else FTP_ERR_UNKNOWN_COMMAND
+        err = (FTP_ERR_FILE_NOT_FOUND if opcode in FTP_PATH_OPS else
+               FTP_ERR_INVALID_SESSION if opcode in FTP_SESSION_OPS else FTP_ERR_UNKNOWN_COMMAND)
         head, data = struct.pack("<HBBBBBBI", (seq + 1) & 0xFFFF, session, FTP_NAK, 1, opcode, 0, 0, 0), bytes([err])
     return (head + data).ljust(251, b"\0")
 
 
 def _ftp(self: Ground, m: object, now: float, t_us: int) -> list[Out]:
-    reply = mav.MAVLink_file_transfer_protocol_message(0, m.get_srcSystem(), m.get_srcComponent(),
-                                                       list(ftp_reply(m.payload)))
-    return [Out(reply)]
+    if m.target_component not in (0, hil.COMP_FCU):
+        return []                                 # for another component of this system
+    reply = ftp_reply(m.payload)
+    if reply is None:
+        return []
+    return [Out(mav.MAVLink_file_transfer_protocol_message(0, m.get_srcSystem(), m.get_srcComponent(),
+                                                           list(reply)))]
 
 
 _HANDLERS = {

@@ -66,6 +66,7 @@ class PlantCore:
         m = self.model
         grip = bool(controls[GRIPPER_CHANNEL] >= 0.5)
         I_p = self.scenario.payload_inertia(m, self.t_us, grip)
+        self.holding = I_p is not NO_PAYLOAD           # over this step (the recorder's row of t_k says so)
         out = np.empty_like(self.x)
         info = self._info
         kernels.lockstep_kernel(m.inertia6, m.link_R0, m.link_p, I_p, m.rotor, m.arm_act, m.g, m.gear_h,
@@ -74,7 +75,6 @@ class PlantCore:
         if info[0] < 0:
             raise dynamics.diverged(m, self.x, dynamics.DT_US)
         contact = info[0] == 1
-        self.holding = I_p is not NO_PAYLOAD
         c = self.counters
         c.steps += 1
         c.sat_rotor += int(info[1])

@@ -18,7 +18,8 @@ def test_plant_core_flies_the_in_process_arithmetic(model, rng, name):
     core = PlantCore(model, initial_state(model), sc)
     ref = dynamics.Plant(model, sc.delta, True)
     x = initial_state(model)
-    for k in range(400):
+    held = 0
+    for k in range(2400):                          # 6 s: the payload scenario holds its payload from 5 s
         c = hil.encode_controls(rng.uniform(700, 1100, 4), rng.uniform(-1, 1, 2), bool(k % 3 == 0))
         t_us = k * dynamics.DT_US
         # WHEN the plant process applies them, and the in-process path does what gcs.sim does
@@ -27,7 +28,9 @@ def test_plant_core_flies_the_in_process_arithmetic(model, rng, name):
         x = ref.step(x, wc, tc, t_us, sc.payload_inertia(model, t_us, grip)).x
         # THEN the states are the same numbers at every step
         assert core.x.tobytes() == x.tobytes(), f"step {k}"
-    assert core.t_us == 400 * dynamics.DT_US and core.counters.steps == 400
+        held += core.holding
+    assert core.t_us == 2400 * dynamics.DT_US and core.counters.steps == 2400
+    assert (held > 0) == (sc.payload is not None)   # the payload case did fly with its payload held
 
 
 def test_plant_core_accelerometer_reads_the_step_mean_acceleration(model):

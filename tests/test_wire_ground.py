@@ -174,3 +174,16 @@ def test_mavlink_ftp_is_answered_at_once_no_files():
         "<HBBBBBBI", 11, 0, 99, 0, 0, 0, 0, 0).ljust(251, b"\0"))))
     (nak,) = g.handle(odd, NOW)
     assert struct.unpack_from("<HBBBB", bytes(nak.msg.payload))[2:] == (129, 1, 99) and nak.msg.payload[12] == 7
+
+
+def test_mavlink_ftp_reads_without_a_session_and_replies_are_not_answered():
+    import struct
+    g = Ground(sysid=1, n_links=2)
+
+    def ftp(opcode, comp=1):
+        return _roundtrip(mav.MAVLink_file_transfer_protocol_message(0, 1, comp, list(struct.pack(
+            "<HBBBBBBI", 3, 0, opcode, 0, 0, 0, 0, 0).ljust(251, b"\0"))))
+    (read,) = g.handle(ftp(5), NOW)                       # ReadFile with no open file: invalid session
+    assert struct.unpack_from("<HBBBB", bytes(read.msg.payload))[2:] == (129, 1, 5) and read.msg.payload[12] == 4
+    assert g.handle(ftp(129), NOW) == [] and g.handle(ftp(128), NOW) == []     # an ACK/NAK is not a request
+    assert g.handle(ftp(4, comp=25), NOW) == []                                # another component's
