@@ -48,7 +48,7 @@ def test_fcu_killed_its_tlog_is_readable_to_the_last_second(procs, tmp_path):  #
     # AND rerun reads the .rrd (no footer) chunk by chunk: every batch written before the kill is there
     n = sum(ch.num_rows for ch in RrdReader(str(rrd)).stream()
             if ch.entity_path == rrlog.euler_path("roll", rrlog.CMD) and not ch.is_static)
-    assert n >= rrlog.FILE_BATCH
+    assert n * 0.0025 >= t_kill - 2.0, (n, t_kill)     # batches are at most FLUSH_S = 0.5 s wall old at --speed 1
     print(f"fcu killed at t={t_kill:.2f} s: tlog to {last_ms / 1000:.2f} s, rrd {n} rows ({n * 0.0025:.2f} s)")
 
 

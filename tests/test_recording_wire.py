@@ -160,8 +160,8 @@ def test_ctrl_c_of_gcs_sitl_leaves_one_recording_and_the_tlog(tmp_path: Path, pr
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     procs.append(p)
     part = tmp_path / "sitl.plant.rrd"
-    # (~215 bytes per truth row on disk: 600 kB is past the first FILE_BATCH rows, several age-bounded batches)
-    wait_until(lambda: part.exists() and part.stat().st_size > 600_000, "the plant's first 2000 rows")
+    # (~215 bytes per truth row on disk: 600 kB is past the first batch or two)
+    wait_until(lambda: part.exists() and part.stat().st_size > 600_000, "the plant's first rows")
     # WHEN the user presses Ctrl-C (SIGINT to the terminal's process group: gcs and both children)
     os.killpg(p.pid, signal.SIGINT)
     log, _ = p.communicate(timeout=120)
