@@ -1,0 +1,101 @@
+"""The NN supervisor on the `gcs demo` profile as the fcu received it over the wire: its trip is no false alarm.
+
+`gcs demo --controller adaptive` (real time) had the NN switched off, "sigma growing", in 2 of 3 runs at 29.5-30.0
+s, while the in-process "demo" scenario (tests/test_supervisor_ground.py) did not trip. `WIRE_STEPS` is one such
+run (instance 22) read from its .tlog: the control step on which each ground message took effect (the commands land
+a few steps after their nominal times and arrive as separate messages: SET_ATTITUDE_TARGET, DO_SET_ACTUATOR,
+DO_GRIPPER three steps later). Replayed in-process it matched the run's 12,002 HIL_ACTUATOR_CONTROLS frames bit for
+bit (NN_ENABLE then came at step 13, here at 0: no difference to the trip) and trips on the same step.
+
+The trip is the NN's own divergence after the 24 s step (yaw 30 -> 0, roll 5 -> 0 deg with the arm out and the
+payload held): flown on with the supervisor off, the weights run to the bound of Assumption 4 and a roll-rate
+oscillation grows until control is lost, whatever the timing of the commands (the on-grid "demo" scenario does the
+same; it stays untripped only because its run ends at 30 s, tripping at 30.7 s). The baseline on the same schedule
+settles. So the supervisor is right, and these tests keep it so.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fcu import controller as ctl
+from fcu import kernels as K
+from fcu import scenarios as fscen
+from gcs import sim
+from plant import scenarios as pscen
+
+DT_S = ctl.DT
+#: (control step, roll pitch yaw deg or None, joints deg or None, gripper or None): one message each.
+WIRE_STEPS = ((403, (0.0, 0.0, 0.0), None, None), (1204, (10.0, 0.0, 0.0), None, None),
+              (2802, (0.0, 10.0, 0.0), None, None), (4403, (0.0, 0.0, 30.0), None, None),
+              (6004, (0.0, 0.0, 30.0), None, None), (6004, None, (30.0, 0.0), None),
+              (7203, None, (30.0, 0.0), None), (7206, None, None, True),
+              (8002, (5.0, 0.0, 30.0), None, None), (8002, None, (-30.0, 20.0), None),
+              (9603, (0.0, 0.0, 0.0), None, None), (9603, None, (0.0, 0.0), None), (9606, None, None, False))
+RUN_S = 36.0                   # the profile's end (30 s) and on, its last targets held
+TRIP_WINDOW_S = (29.0, 30.5)   # the wire runs tripped at 29.5 and 30.0 s
+E1_AT_TRIP_DEG = 10.0          # well inside the 15 deg backstop when the growth rule trips
+SETTLED_SIGMA2 = 0.5           # |sigma2| (rad/s) over the last 2 s: the baseline has recovered
+DIVERGED_SIGMA2 = 5.0
+W_M = 10.0                     # the Assumption-4 bound (spec/control.md)
+LAST_S = 2.0
+
+
+def _wire_scenario() -> fscen.FlightScenario:
+    steps = tuple((k * DT_S - 1e-7, att, joints, grip) for k, att, joints, grip in WIRE_STEPS)   # on step k
+    return fscen.ground_steps("demo-wire", steps)
+
+
+@pytest.fixture(scope="module")
+def runs():
+    fscen.SCENARIOS["demo-wire"] = _wire_scenario()
+    try:
+        ps = pscen.get("demo")
+        yield {"sup": sim.run("demo-wire", "adaptive", RUN_S, plant_scenario=ps),
+               "nosup": sim.run("demo-wire", "adaptive", RUN_S, params={"NN_SUP_EN": 0.0}, plant_scenario=ps),
+               "baseline": sim.run("demo-wire", "baseline", RUN_S, plant_scenario=ps)}
+    finally:
+        del fscen.SCENARIOS["demo-wire"]
+
+
+def _last(r: sim.RunResult) -> float:
+    return float(np.abs(r.sigma2[-int(LAST_S / DT_S):]).max())
+
+
+def test_wire_schedule_lands_off_grid_and_split():
+    # GIVEN the recorded schedule and the demo profile it was sent from
+    fs = _wire_scenario()
+    # THEN every command took effect after its nominal time, none on the nominal step, the gripper on its own step
+    for t_s, *_ in fscen.DEMO_STEPS:
+        k0 = round(t_s / DT_S)
+        ks = [k for k, *_ in WIRE_STEPS if abs(k - k0) < 40]
+        assert ks and min(ks) > k0
+    assert {k for k, _, _, g in WIRE_STEPS if g is not None}.isdisjoint({k for k, a, _, _ in WIRE_STEPS if a})
+    # AND after the profile it holds the demo's final targets
+    e, q, grip = fscen.ground_targets(fs.steps, RUN_S)
+    assert np.allclose(e, 0.0) and np.allclose(q, 0.0) and not grip
+
+
+def test_wire_schedule_trips_the_supervisor_where_the_wire_run_did(runs):
+    # GIVEN the wire schedule replayed in-process, NN on, the supervisor at its defaults
+    r = runs["sup"]
+    k = r.fallback_step
+    # THEN it switches the NN off for growth, in the window the wire runs did, with the attitude still in hand
+    assert k is not None and r.fallback_reason[k] == K.FB_GROWTH
+    assert TRIP_WINDOW_S[0] <= k * DT_S <= TRIP_WINDOW_S[1]
+    e1 = r.euler[k] - r.euler_cmd_filtered[k]
+    e1[2] = np.pi - ((np.pi - e1[2]) % (2.0 * np.pi))
+    assert np.degrees(np.linalg.norm(e1)) < E1_AT_TRIP_DEG
+    # AND the baseline it hands over to recovers
+    assert _last(r) < SETTLED_SIGMA2 and np.all(np.isfinite(r.x))
+
+
+def test_the_trip_is_the_nns_divergence_not_a_false_alarm(runs):
+    # GIVEN the same schedule flown with the supervisor off, and with the baseline alone
+    r, b = runs["nosup"], runs["baseline"]
+    # THEN the NN's weights run to the bound of Assumption 4 and sigma2 keeps growing after the profile's end
+    assert r.W_norm.max() >= 0.99 * W_M
+    assert _last(r) > DIVERGED_SIGMA2
+    # AND the baseline on the same commands settles: the divergence is the NN's, not the schedule's
+    assert _last(b) < SETTLED_SIGMA2
