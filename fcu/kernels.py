@@ -23,7 +23,8 @@ Departures and approximations, each on purpose: sign() -> atan (Sec. 4.1, agains
 (Assumption 1) and no gyroscopic compensation (Assumption 2), as the thesis; the leakage term of Eq. (3.44) is
 subtracted on both weights (the transcript's "+kappa gamma W" is a sign slip: added, it diverges); "- -Kp1" in
 Eq. (3.16) is a misprint for "- Kp1". Beyond the thesis: a supervisor (`supervise`) switches the NN off, latched,
-when its Lyapunov guarantee visibly fails, and a non-finite NN does the same.
+when its Lyapunov guarantee visibly fails, and a non-finite NN does the same; and (NN_SAT_FREEZE) the weights are
+not updated on a step whose rotor commands the mixer clipped, so an actuator limit does not wind them up.
 """
 
 from __future__ import annotations
@@ -43,7 +44,8 @@ G_NN_EN, G_GW, G_GV, G_KAPPA, G_WMAX, G_VMAX = 20, 21, 22, 23, 24, 25
 G_ALT_HOLD, G_COS_MIN, G_KPZ, G_KPVZ, G_KIVZ, G_VZMAX, G_ACCMAX = 26, 27, 28, 29, 30, 31, 32
 G_QMAX = 33
 G_SUP_EN, G_SUP_SMIN, G_SUP_RATE, G_SUP_TAU, G_SUP_WFRAC, G_SUP_EMAX, G_SUP_VSTEP = 34, 35, 36, 37, 38, 39, 40
-G_ARM = 41                    # then Kp(n), Ki(n), Kd(n), zeta0(n)
+G_SAT_FREEZE = 41
+G_ARM = 42                    # then Kp(n), Ki(n), Kd(n), zeta0(n)
 
 # --- controller state vector --------------------------------------------------------------------------------
 S_INT_E1, S_INT_E2, S_PHIF, S_FINIT = 0, 3, 6, 9
@@ -110,6 +112,7 @@ def pack_gains(g) -> np.ndarray:  # noqa: ANN001 - fcu.params.Gains (circular im
     G[G_SUP_EN] = 1.0 if sup.enable else 0.0
     G[G_SUP_SMIN], G[G_SUP_RATE], G[G_SUP_TAU] = sup.V_min, sup.rate, sup.tau
     G[G_SUP_WFRAC], G[G_SUP_EMAX], G[G_SUP_VSTEP] = sup.w_frac, sup.e_max, sup.v_step
+    G[G_SAT_FREEZE] = 1.0 if g.nn.sat_freeze else 0.0
     for k, a in enumerate((g.arm.Kp, g.arm.Ki, g.arm.Kd, g.arm.zeta0)):
         G[G_ARM + k * n:G_ARM + (k + 1) * n] = a
     G.setflags(write=False)
@@ -204,7 +207,8 @@ def supervise(G, dt, x, e1, sigma1, sigma2, diag, gap=0.0) -> int:
       The floor rises with the pending step because Eq. (3.55) leaves out the command: a filtered step makes
       Omega_c jump by gap / tau_f, the rotors saturate (a yaw step takes most of the mixer), the inner integral
       winds up and sigma2 grows while the loops catch up - nothing the NN did. Evidence, in-process (NN on,
-      supervisor off): the `gcs demo` profile ("demo" scenario) reaches V3m 53.5 after its 24 s step (yaw 30 -> 0
+      supervisor off, NN_SAT_FREEZE 0: the thesis' law): the `gcs demo` profile ("demo" scenario) reaches V3m
+      53.5 after its 24 s step (yaw 30 -> 0
       and roll 5 -> 0 deg, arm home, release; 72 % of the steps saturated), the baseline alone 36.0; the excess
       (V3m - V_min) / gap over growing steps is <= 226 /rad with the NN (76 baseline), so v_step = 500 /rad.
       Single 30 deg steps on one axis stay at V3m <= 3.3 (never near the floor). The stress cases fly phi1
@@ -213,7 +217,9 @@ def supervise(G, dt, x, e1, sigma1, sigma2, diag, gap=0.0) -> int:
       Rejected on the same evidence: judging the NN's own power into 1/2|sigma2|^2, -sigma2' I0^-1 y (the NN
       term of Eq. 3.47). It cannot tell the two apart: after the demo's 24 s step the NN first absorbs (power
       < 0) and then, having learned from the wound-up sigma2, overshoots (power > 0, up to 1.05 of the growth
-      rate; |e1| 20 deg against the baseline's 10, recovering in 0.5 s), which is the same signature, at a
+      rate; |e1| 20 deg against the baseline's 10; it does not recover: flown on, the weights run to the bound
+      and the roll rate into a growing oscillation, tripped at ~30 s - the wind-up NN_SAT_FREEZE now prevents;
+      tests/test_supervisor_wire.py), which is the same signature, at a
       larger V3m, as stress-payload0's first cycle (0.92) - and in stress-10xd2 / -dstep2 the NN opposes the
       growth (power < 0) while the vehicle is beyond both controllers.
     - FB_BOUND: max(||W||/W_M, ||V||/V_M) >= w_frac and rho > 0: the weights have run out of the ball of
@@ -389,6 +395,9 @@ def control_kernel(G, V0, I6, R0, p, rotor, tau_max, I0, I0inv, m_total, grav, d
             s_out[S_FB_REASON] = trip
     W = s_out[S_W:S_W + 12].reshape((4, 3)).copy()
     V = s_out[S_V:S_V + 21].reshape((7, 3)).copy()
+    adapt = False
+    Wn = W
+    Vn = V
     if enable and s_out[S_FALLBACK] < 0.5 and nonfinite == 0.0:
         X = np.array([1.0, w[0], w[1], w[2], Oc[0], Oc[1], Oc[2]])                  # Eq. (3.40)
         h = _mtv(V, X)
@@ -418,12 +427,7 @@ def control_kernel(G, V0, I6, R0, p, rotor, tau_max, I0, I0inv, m_total, grav, d
         if _finite(y) and _finite(Wn) and _finite(Vn):
             for i in range(3):
                 u_out[i] = u[i] - y[i]                                              # Eq. (3.43)
-            for a in range(4):
-                for b in range(3):
-                    s_out[S_W + 3 * a + b] = Wn[a, b]
-            for a in range(7):
-                for b in range(3):
-                    s_out[S_V + 3 * a + b] = Vn[a, b]
+            adapt = True
         else:                                             # fall back to the baseline, and say so (diag)
             s_out[S_FALLBACK] = 1.0
             s_out[S_FB_REASON] = FB_NONFINITE
@@ -467,6 +471,17 @@ def control_kernel(G, V0, I6, R0, p, rotor, tau_max, I0, I0inv, m_total, grav, d
     sat_r = mixer_inverse(rotor, wrench, om)
     for i in range(4):
         out[i] = om[i]
+    # The weights of Eq. (3.44) are kept only if the mixer delivered the moment asked for (NN_SAT_FREEZE, beyond
+    # the thesis): while rotors are clipped, sigma2 grows from the actuator limit, not from an error of the
+    # model, and adapting to it winds the weights up (the gcs demo's 30 deg yaw step back with the payload held
+    # ran them to the bound of Assumption 4 and the roll rate into a growing oscillation).
+    if adapt and (sat_r == 0 or G[G_SAT_FREEZE] < 0.5):
+        for a in range(4):
+            for b in range(3):
+                s_out[S_W + 3 * a + b] = Wn[a, b]
+        for a in range(7):
+            for b in range(3):
+                s_out[S_V + 3 * a + b] = Vn[a, b]
 
     # Arm PID, Eq. (3.32).
     qmax = G[G_QMAX]

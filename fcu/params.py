@@ -111,6 +111,8 @@ PARAMS: tuple[ParamDef, ...] = (
              "trips it (a backstop, well below 30 deg)", "3.9"),
     ParamDef("NN_SUP_V_STEP", 500.0, 0.0, 1e5, "1/rad", "supervisor: V3m floor added per rad of a ground step the "
              "command filter has yet to deliver", "3.46"),
+    ParamDef("NN_SAT_FREEZE", 1.0, 0.0, 1.0, "bool", "NN weights not updated on a step whose rotor commands the "
+             "mixer clipped (1; 0: the thesis' law on every step)", "3.44 (beyond the thesis)"),
 )
 
 #: V(0) = V0_SCALE * default_rng(NN_SEED).standard_normal((7, 3)) (spec/control.md). A constant, not a parameter,
@@ -205,6 +207,7 @@ class NNGains:
     V_max: float
     seed: int
     sup: SupGains = field(default_factory=SupGains)
+    sat_freeze: bool = True      # no weight update on a step the mixer saturated (beyond the thesis)
 
 
 @dataclass(frozen=True, slots=True)
@@ -268,7 +271,7 @@ def gains_from_params(values: Mapping[str, float] | None = None) -> Gains:
     sup = SupGains(v["NN_SUP_EN"] >= 0.5, v["NN_SUP_V_MIN"], v["NN_SUP_RATE"], v["NN_SUP_TAU"], v["NN_SUP_WFRAC"],
                    v["NN_SUP_E_MAX"], v["NN_SUP_V_STEP"])
     nn = NNGains(v["NN_ENABLE"] >= 0.5, v["NN_GAMMA_W"], v["NN_GAMMA_V"], v["NN_KAPPA"], v["NN_WMAX"],
-                 v["NN_VMAX"], int(v["NN_SEED"]), sup)
+                 v["NN_VMAX"], int(v["NN_SEED"]), sup, v["NN_SAT_FREEZE"] >= 0.5)
     alt = AltGains(v["ALT_HOLD"] >= 0.5, v["ALT_COS_MIN"], v["ALT_KP"], v["ALT_VEL_KP"], v["ALT_VEL_KI"],
                    v["ALT_VZ_MAX"], v["ALT_ACC_MAX"])
     return Gains(smc, arm, nn, alt, dict(v))
@@ -292,7 +295,7 @@ def params_from_gains(g: Gains) -> dict[str, float]:
                NN_SEED=float(g.nn.seed))
     out.update(NN_SUP_EN=float(g.nn.sup.enable), NN_SUP_V_MIN=g.nn.sup.V_min, NN_SUP_RATE=g.nn.sup.rate,
                NN_SUP_TAU=g.nn.sup.tau, NN_SUP_WFRAC=g.nn.sup.w_frac, NN_SUP_E_MAX=g.nn.sup.e_max,
-               NN_SUP_V_STEP=g.nn.sup.v_step)
+               NN_SUP_V_STEP=g.nn.sup.v_step, NN_SAT_FREEZE=float(g.nn.sat_freeze))
     out.update(ALT_HOLD=float(g.alt.hold), ALT_COS_MIN=g.alt.cos_min, ALT_KP=g.alt.Kp_z, ALT_VEL_KP=g.alt.Kp_vz,
                ALT_VEL_KI=g.alt.Ki_vz, ALT_VZ_MAX=g.alt.vz_max, ALT_ACC_MAX=g.alt.acc_max)
     return {p.name: out[p.name] for p in PARAMS}

@@ -154,10 +154,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "payload grab and release by sending MAVLink commands, and prints an RMS summary.")
     add_pair_flags(p)
     p.add_argument("--speed", default="1", help="plant speed: 1 (real time, default), N or max")
-    p.add_argument("--controller", choices=("baseline", "adaptive"), default="baseline",
-                   help="baseline sliding-mode control (default) or with the thesis' adaptive NN on (NN_ENABLE=1; "
-                        "the fcu's supervisor may switch it off after the large yaw steps of this profile, and says "
-                        "so)")
+    p.add_argument("--controller", choices=("baseline", "adaptive"), default="adaptive",
+                   help="the thesis' adaptive NN on top of the sliding-mode control (NN_ENABLE=1, default; the fcu "
+                        "says so if its supervisor ever switches the NN off) or the baseline alone (NN_ENABLE=0)")
     p.add_argument("--tlog", metavar="FILE", help="the fcu records all its MAVLink traffic to this .tlog")
     add_signing_flag(p)
     from gcs import viewer

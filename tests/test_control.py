@@ -283,9 +283,9 @@ def test_nonfinite_nn_falls_back_to_baseline():
 
 
 def test_projection_keeps_weights_in_the_ball():
-    # GIVEN a tiny bound and a large error
+    # GIVEN a tiny bound and a large error (the update on every step, as the thesis: its rotors saturate)
     g = fp.gains_from_params({"NN_ENABLE": 1, "NN_WMAX": 0.01, "NN_VMAX": 0.2, "NN_GAMMA_W": 10,
-                              "NN_GAMMA_V": 10})
+                              "NN_GAMMA_V": 10, "NN_SAT_FREEZE": 0})
     c = ctl.Controller(g)
     m = meas_of(np.array([0.3, -0.3, 0.2]), np.array([1.0, -1.0, 0.5]))
     # WHEN it runs a few hundred steps
@@ -452,3 +452,28 @@ def test_wire_step_is_step_on_core_vector_then_encode_controls(armed):
         assert s_wire.x.tobytes() == s_ref.x.tobytes() and diag.d.tobytes() == diag_r.d.tobytes()
         assert out.omega_c.tobytes() == out_r.omega_c.tobytes() and out.tau_c.tobytes() == out_r.tau_c.tobytes()
         assert controls.dtype == np.float32 and controls.tobytes() == enc.tobytes(), k
+
+
+def test_weights_are_held_on_a_step_the_mixer_saturates():
+    # GIVEN the NN on (supervisor off: this error is beyond its backstop) and an error large enough that the mixer
+    # clips the rotor commands, then a small one
+    g = fp.gains_from_params({"NN_ENABLE": 1, "NN_SUP_EN": 0})
+    c = ctl.Controller(g)
+    big = meas_of(np.array([0.6, -0.6, 0.5]), np.array([3.0, -3.0, 2.0]))
+    small = meas_of(np.array([0.02, -0.01, 0.0]), np.array([0.05, 0.0, 0.0]))
+    tgt = ctl.Target(euler=np.zeros(3), filtered=False)
+    _, d0 = c.step(big, tgt)                    # switch-on step: W = 0, V = V0
+    W0, V0 = c.state.W, c.state.V
+    _, d = c.step(big, tgt)
+    # THEN on a saturated step the weights do not move (NN_SAT_FREEZE, the default) ...
+    assert d.sat_rotor > 0
+    assert np.array_equal(c.state.W, W0) and np.array_equal(c.state.V, V0)
+    # ... on an unsaturated one they follow Eq. (3.44)
+    _, d = c.step(small, tgt)
+    assert d.sat_rotor == 0 and not np.array_equal(c.state.W, W0)
+    # AND with NN_SAT_FREEZE 0 (the thesis' law) the saturated step updates them too
+    c2 = ctl.Controller(fp.gains_from_params({"NN_ENABLE": 1, "NN_SUP_EN": 0, "NN_SAT_FREEZE": 0}))
+    c2.step(big, tgt)
+    W0 = c2.state.W
+    _, d = c2.step(big, tgt)
+    assert d.sat_rotor > 0 and not np.array_equal(c2.state.W, W0)

@@ -34,7 +34,7 @@ def test_demo_scenario_is_the_gcs_demo_profile():
 def test_demo_profile_with_the_nn_never_trips_the_supervisor():
     # GIVEN the demo profile replayed in-process: filtered ground targets, altitude hold, the gripper grasping the
     # 0.3 kg payload from 18 s to 24 s, the NN on from t = 0 with the supervisor at its defaults
-    r = sim.run("demo", "adaptive", fscen.DEMO_END_S)
+    r = sim.run("demo", "adaptive", fscen.DEMO_END_S + 15.0)      # and 15 s on, its last targets held
     t = r.time_us * 1e-6
     # THEN the NN flies the whole profile: never switched off, and it did act (its estimate is not zero)
     assert r.fallback_step is None and r.counts["fallback_steps"] == 0

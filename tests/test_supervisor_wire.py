@@ -1,4 +1,4 @@
-"""The NN supervisor on the `gcs demo` profile as the fcu received it over the wire: its trip is no false alarm.
+"""The NN on the `gcs demo` profile as the fcu received it over the wire: no wind-up, and the supervisor still right.
 
 `gcs demo --controller adaptive` (real time) had the NN switched off, "sigma growing", in 2 of 3 runs at 29.5-30.0
 s, while the in-process "demo" scenario (tests/test_supervisor_ground.py) did not trip. `WIRE_STEPS` is one such
@@ -7,11 +7,12 @@ a few steps after their nominal times and arrive as separate messages: SET_ATTIT
 DO_GRIPPER three steps later). Replayed in-process it matched the run's 12,002 HIL_ACTUATOR_CONTROLS frames bit for
 bit (NN_ENABLE then came at step 13, here at 0: no difference to the trip) and trips on the same step.
 
-The trip is the NN's own divergence after the 24 s step (yaw 30 -> 0, roll 5 -> 0 deg with the arm out and the
-payload held): flown on with the supervisor off, the weights run to the bound of Assumption 4 and a roll-rate
-oscillation grows until control is lost, whatever the timing of the commands (the on-grid "demo" scenario does the
-same; it stays untripped only because its run ends at 30 s, tripping at 30.7 s). The baseline on the same schedule
-settles. So the supervisor is right, and these tests keep it so.
+With the thesis' adaptive law (NN_SAT_FREEZE 0) the trip is the NN's own divergence after the 24 s step (yaw 30 ->
+0, roll 5 -> 0 deg with the arm out and the payload held; most of its steps saturate the mixer): flown on with the
+supervisor off, the weights run to the bound of Assumption 4 and a roll-rate oscillation grows until control is
+lost, whatever the timing of the commands. The baseline on the same schedule settles. So the supervisor is right to
+trip - and the cause is adaptation on saturated steps (||W|| jumps from 0.01 to 2.3 during the step): with the
+weights held on those steps (NN_SAT_FREEZE 1, the default) the NN flies the schedule and well past it.
 """
 
 from __future__ import annotations
@@ -34,6 +35,8 @@ WIRE_STEPS = ((403, (0.0, 0.0, 0.0), None, None), (1204, (10.0, 0.0, 0.0), None,
               (8002, (5.0, 0.0, 30.0), None, None), (8002, None, (-30.0, 20.0), None),
               (9603, (0.0, 0.0, 0.0), None, None), (9603, None, (0.0, 0.0), None), (9606, None, None, False))
 RUN_S = 36.0                   # the profile's end (30 s) and on, its last targets held
+FREEZE_RUN_S = 45.0            # with the weights held on saturated steps: well past where the thesis' law diverged
+W_SMALL = 3.0                  # ||W|| with NN_SAT_FREEZE: far inside the bound
 TRIP_WINDOW_S = (29.0, 30.5)   # the wire runs tripped at 29.5 and 30.0 s
 E1_AT_TRIP_DEG = 10.0          # well inside the 15 deg backstop when the growth rule trips
 SETTLED_SIGMA2 = 0.5           # |sigma2| (rad/s) over the last 2 s: the baseline has recovered
@@ -52,9 +55,12 @@ def runs():
     fscen.SCENARIOS["demo-wire"] = _wire_scenario()
     try:
         ps = pscen.get("demo")
-        yield {"sup": sim.run("demo-wire", "adaptive", RUN_S, plant_scenario=ps),
-               "nosup": sim.run("demo-wire", "adaptive", RUN_S, params={"NN_SUP_EN": 0.0}, plant_scenario=ps),
-               "baseline": sim.run("demo-wire", "baseline", RUN_S, plant_scenario=ps)}
+        thesis = {"NN_SAT_FREEZE": 0.0}
+        yield {"sup": sim.run("demo-wire", "adaptive", RUN_S, params=thesis, plant_scenario=ps),
+               "nosup": sim.run("demo-wire", "adaptive", RUN_S, params={**thesis, "NN_SUP_EN": 0.0},
+                                plant_scenario=ps),
+               "baseline": sim.run("demo-wire", "baseline", RUN_S, plant_scenario=ps),
+               "freeze": sim.run("demo-wire", "adaptive", FREEZE_RUN_S, plant_scenario=ps)}
     finally:
         del fscen.SCENARIOS["demo-wire"]
 
@@ -78,7 +84,7 @@ def test_wire_schedule_lands_off_grid_and_split():
 
 
 def test_wire_schedule_trips_the_supervisor_where_the_wire_run_did(runs):
-    # GIVEN the wire schedule replayed in-process, NN on, the supervisor at its defaults
+    # GIVEN the wire schedule replayed in-process, NN on with the thesis' law, the supervisor at its defaults
     r = runs["sup"]
     k = r.fallback_step
     # THEN it switches the NN off for growth, in the window the wire runs did, with the attitude still in hand
@@ -92,10 +98,22 @@ def test_wire_schedule_trips_the_supervisor_where_the_wire_run_did(runs):
 
 
 def test_the_trip_is_the_nns_divergence_not_a_false_alarm(runs):
-    # GIVEN the same schedule flown with the supervisor off, and with the baseline alone
+    # GIVEN the same schedule flown with the thesis' law and the supervisor off, and with the baseline alone
     r, b = runs["nosup"], runs["baseline"]
     # THEN the NN's weights run to the bound of Assumption 4 and sigma2 keeps growing after the profile's end
     assert r.W_norm.max() >= 0.99 * W_M
     assert _last(r) > DIVERGED_SIGMA2
     # AND the baseline on the same commands settles: the divergence is the NN's, not the schedule's
     assert _last(b) < SETTLED_SIGMA2
+
+
+def test_weights_held_on_saturated_steps_the_nn_flies_the_wire_schedule(runs):
+    # GIVEN the same schedule with the defaults: NN on, supervisor on, no weight update on a saturated step
+    r, b = runs["freeze"], runs["baseline"]
+    # THEN the supervisor never has to switch it off, the weights stay far inside the ball, and 15 s after the
+    # profile's last step sigma2 has settled as the baseline's does
+    assert r.fallback_step is None and r.counts["fallback_steps"] == 0
+    assert r.W_norm.max() < W_SMALL and np.all(np.isfinite(r.x))
+    assert _last(r) < SETTLED_SIGMA2 and _last(b) < SETTLED_SIGMA2
+    # AND the NN did act (its estimate is not zero) while it flew
+    assert np.abs(r.nn_delta).max() > 0.1
