@@ -238,7 +238,7 @@ def _run(args: argparse.Namespace) -> int:
     runs = [dict(r, thesis_rms_deg=fscen.get(str(r["case"])).thesis_rms_deg.get(r["controller"]))
             for r in doc["runs"]]
     print(f"quadarm {doc['version']}: RMS Euler error (deg, thesis frame) beside thesis Tables 4.7/4.8 "
-          f"({_durations(runs)}, seed {sorted({r['seed'] for r in runs})})")
+          f"({_durations(runs)}, seed {sorted({int(r['seed']) for r in doc['runs']})})")
     print(report.format_table(runs, robust=doc["robust_runs"] or None))
     for n in doc["findings"]:
         print(f"  {n}")
