@@ -325,7 +325,7 @@ def supervise(G, dt, x, e1, sigma1, sigma2, diag, gap=0.0) -> int:
 
 @njit(cache=True)
 def _reset_weights(V0, s_out) -> None:
-    """W = 0, V = V(0): the NN's initial weights (spec/control.md)."""
+    """W = 0, V = V(0): the NN's initial weights (docs/spec/control.md)."""
     for k in range(12):
         s_out[S.W + k] = 0.0
     for a in range(7):
@@ -392,7 +392,7 @@ def nn_step(G, V0, I0inv, dt, s_out, w, Oc, sigma2) -> tuple[np.ndarray, np.ndar
 @njit(cache=True)
 def thrust(G, s, s_out, tgt, meas, cc, rotor, m_total, grav, dt) -> float:
     """Collective thrust (N): the target's fraction of 4 b omega_max^2, the altitude hold, or the thesis' trim
-    T = m g / cc with cc = max(cos phi cos theta, ALT_COS_MIN) (spec/control.md)."""
+    T = m g / cc with cc = max(cos phi cos theta, ALT_COS_MIN) (docs/spec/control.md)."""
     thr = tgt[T.THRUST]
     if math.isfinite(thr):
         s_out[S.ALT_INIT] = 0.0
@@ -487,7 +487,7 @@ def envelope(G, dt, s, s_out, qt, v_W, pc, armed, diag) -> int:
 @njit(cache=True)
 def advance(G, dt, s, s_out, e1, e2, raw, dfil, filtered) -> None:
     """The integrals of e1 and e2 and the command filter after the step's output: explicit Euler for the integrals,
-    the filter discretised exactly (spec/control.md); an unfiltered target is the filter's state as it is."""
+    the filter discretised exactly (docs/spec/control.md); an unfiltered target is the filter's state as it is."""
     tau_f = G[GI.SMC_TAU_F]
     for i in range(3):
         s_out[S.INT_E1 + i] = s[S.INT_E1 + i] + e1[i] * dt

@@ -1,7 +1,7 @@
 """The flight controller's parameter table and the one function that turns parameter values into gains.
 
 Every gain and setting of the control core is a parameter: name (<= 16 chars, the MAVLink param_id), default
-(thesis Eq. 4.5 / Table 4.6, or `spec/control.md` where the thesis is silent), min, max, unit, one-line
+(thesis Eq. 4.5 / Table 4.6, or `docs/spec/control.md` where the thesis is silent), min, max, unit, one-line
 description and the thesis equation. All are floats (REAL32 on the wire; switches are 0/1). The control laws
 never see a parameter name: `gains_from_params` is the only place names become gains. The kernels' gain vector
 is this table in its order, in SI units (a "deg" parameter is converted to rad): `fcu.layouts.GI` names its
@@ -13,7 +13,7 @@ entries, so a new gain is one line here.
 | ARM_ | arm PID and joint target limits | 3.32 |
 | NN_ | adaptive neural network | 3.38-3.44, Assumption 4 |
 | NN_SUP_ | supervisor of the NN: the switch-off to the baseline (beyond the thesis) | 3.46, 3.55 |
-| ALT_ | trim thrust and the altitude hold (beyond the thesis) | spec/control.md |
+| ALT_ | trim thrust and the altitude hold (beyond the thesis) | docs/spec/control.md |
 | SAF_ | safety envelope: target tilt limit, pre-arm tilt, failure detector (PX4, ArduCopter) | - |
 | CTL_MODE | which attitude law flies: the thesis' (0) or the robust one (1) | - |
 | RB_ | the robust law (`fcu.robust`): its SMC gains, composite adaptation, mixer (beyond the thesis) | R.0-R.12 |
@@ -80,7 +80,7 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("ARM_Z0_1", 0.0, -5.0, 5.0, "N m", "arm PID constant torque zeta0, joint 1", "3.32, 4.5"),
     ParamDef("ARM_Z0_2", 0.0, -5.0, 5.0, "N m", "arm PID constant torque zeta0, joint 2", "3.32, 4.5"),
     ParamDef("ARM_QMAX", math.radians(120.0), 0.0, math.pi, "rad", "joint target limit |q_c|, both joints",
-             "spec/dynamics.md"),
+             "docs/spec/dynamics.md"),
     ParamDef("NN_ENABLE", 0.0, 0.0, 1.0, "bool", "adaptive NN on (1) or baseline only (0); switch-on starts "
              "from the initial weights", "3.43"),
     ParamDef("NN_GAMMA_W", 0.05, 0.0, 10.0, "-", "adaptive gain gamma_w of the output weights W", "3.44, T4.6"),
@@ -90,21 +90,21 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("NN_WMAX", 10.0, 1e-3, 1e4, "-", "projection bound W_M on ||W||_F", "3.42"),
     ParamDef("NN_VMAX", 10.0, 1e-3, 1e4, "-", "projection bound V_M on ||V||_F", "3.42"),
     ParamDef("NN_SEED", 0.0, 0.0, 16777216.0, "-", "seed of the initial hidden weights (an integer)",
-             "spec/control.md"),
+             "docs/spec/control.md"),
     ParamDef("ALT_HOLD", 1.0, 0.0, 1.0, "bool", "a target without thrust holds altitude (1) or flies the "
-             "open-loop trim thrust (0)", "spec/control.md"),
+             "open-loop trim thrust (0)", "docs/spec/control.md"),
     ParamDef("ALT_COS_MIN", 0.5, 0.1, 1.0, "-", "floor on cos(phi) cos(theta) in the trim thrust "
-             "T = m g / max(cos phi cos theta, floor)", "spec/control.md"),
+             "T = m g / max(cos phi cos theta, floor)", "docs/spec/control.md"),
     ParamDef("ALT_KP", 1.0, 0.0, 20.0, "1/s", "altitude hold: vertical speed setpoint per metre of error",
-             "spec/control.md"),
+             "docs/spec/control.md"),
     ParamDef("ALT_VEL_KP", 3.0, 0.0, 50.0, "1/s", "altitude hold: vertical acceleration per m/s of speed error",
-             "spec/control.md"),
+             "docs/spec/control.md"),
     ParamDef("ALT_VEL_KI", 1.0, 0.0, 50.0, "1/s^2", "altitude hold: integral gain on the speed error",
-             "spec/control.md"),
+             "docs/spec/control.md"),
     ParamDef("ALT_VZ_MAX", 2.0, 0.1, 10.0, "m/s", "altitude hold: largest vertical speed setpoint",
-             "spec/control.md"),
+             "docs/spec/control.md"),
     ParamDef("ALT_ACC_MAX", 5.0, 0.1, 20.0, "m/s^2", "altitude hold: largest vertical acceleration command "
-             "(also bounds the integral)", "spec/control.md"),
+             "(also bounds the integral)", "docs/spec/control.md"),
     # Appended after ALT_ so that the older parameters keep their PARAM_REQUEST_LIST indices.
     ParamDef("NN_SUP_EN", 1.0, 0.0, 1.0, "bool", "supervisor of the NN on (1): switch it off, latched, when it "
              "makes things worse", "3.46, 3.55"),
@@ -186,7 +186,7 @@ PARAMS: tuple[ParamDef, ...] = (
 #: The safety envelope's own parameters (never drawn by the hostile-input property test).
 SAFETY_PARAMS: tuple[str, ...] = tuple(p.name for p in PARAMS if p.name.startswith("SAF_"))
 
-#: V(0) = V0_SCALE * default_rng(NN_SEED).standard_normal((7, 3)) (spec/control.md). A constant, not a parameter,
+#: V(0) = V0_SCALE * default_rng(NN_SEED).standard_normal((7, 3)) (docs/spec/control.md). A constant, not a parameter,
 #: so it is exactly 0.1 (a REAL32 parameter would be 0.1000000015).
 V0_SCALE = 0.1
 

@@ -53,5 +53,5 @@ class Target:
 
 
 def level_target(n_links: int = 2) -> Target:
-    """The start-up target: level attitude (filtered), hold altitude, arm at q = 0 (spec/wire.md)."""
+    """The start-up target: level attitude (filtered), hold altitude, arm at q = 0 (docs/spec/wire.md)."""
     return Target(euler=np.zeros(3), q=np.zeros(n_links), q_dot=np.zeros(n_links))

@@ -112,7 +112,7 @@ class RunResult:
         return self.x[:, lay.q]
 
     def metrics(self) -> dict[str, object]:
-        """The scores of spec/control.md (`gcs.scoring.scores`: against the file's [score] command over its window;
+        """The scores of docs/spec/control.md (`gcs.scoring.scores`: against the file's [score] command over its window;
         lost or holds over the whole flight against the filtered command) and the NN weights' largest norms."""
         m = scoring.flight_scores(self.time_us, self.x, self.euler, self.euler_cmd, self.euler_cmd_filtered, self.q,
                                   self.q_cmd, against=self.score_against, window=self.score_window,

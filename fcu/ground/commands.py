@@ -1,4 +1,4 @@
-"""The vehicle's commands (COMMAND_LONG, COMMAND_INT, SET_MODE): one honest COMMAND_ACK each (spec/wire.md).
+"""The vehicle's commands (COMMAND_LONG, COMMAND_INT, SET_MODE): one honest COMMAND_ACK each (docs/spec/wire.md).
 
 Every index, selector or enum argument must be a finite whole number in range (`int_arg`) or the command is
 DENIED; a refusal's reason goes to the requester as a STATUSTEXT in the datagram of its COMMAND_ACK.

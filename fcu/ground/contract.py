@@ -6,7 +6,7 @@
 | 6 OFFBOARD | as PX4: entered only once a setpoint exists; setpoints lost for COM_OF_LOSS_T -> STABILIZED level |
 | 4.3 AUTO.LOITER (Hold) | accepted as STABILIZED level hold (what MAVSDK's offboard.stop() asks for) |
 
-Ports are PX4 SITL's two MAVLink instances; `--instance N` adds N to all but GCS_REMOTE (spec/wire.md).
+Ports are PX4 SITL's two MAVLink instances; `--instance N` adds N to all but GCS_REMOTE (docs/spec/wire.md).
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ GROUND_PARAMS: tuple[ParamDef, ...] = (
     ParamDef("COM_OF_LOSS_T", 1.0, 0.1, 60.0, "s", "offboard setpoint loss timeout (wall): then STABILIZED level",
              "PX4"),
     ParamDef("GND_PEER_T", 5.0, 1.0, 600.0, "s", "a ground peer silent this long stops getting streams (wall)",
-             "spec/wire.md"),
+             "docs/spec/wire.md"),
 )
 
 

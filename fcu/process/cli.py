@@ -1,4 +1,4 @@
-"""The `fcu` process: one control step per sensor set from the plant, and the ground links (spec/wire.md)."""
+"""The `fcu` process: one control step per sensor set from the plant, and the ground links (docs/spec/wire.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The HIL contract between plant and fcu: ids, ports, frames, units, rounding (spec/wire.md); no I/O.
+"""The HIL contract between plant and fcu: ids, ports, frames, units, rounding (docs/spec/wire.md); no I/O.
 
 One function turns a plant state into what the fcu receives (`measure`), one turns that into the core's vector
 (`core_vector`), one turns the fcu's output into what crosses back (`encode_controls`) and one into what the plant

@@ -1,4 +1,4 @@
-"""MAVLink ids and ports of the vehicle (spec/wire.md): plain constants, importable without numpy or numba."""
+"""MAVLink ids and ports of the vehicle (docs/spec/wire.md): plain constants, importable without numpy or numba."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The `plant` process: serves the simulated vehicle to one fcu over the lockstep HIL protocol (spec/wire.md)."""
+"""The `plant` process: serves the simulated vehicle to one fcu over the lockstep HIL protocol (docs/spec/wire.md)."""
 
 from __future__ import annotations
 

@@ -19,7 +19,7 @@ from plant.hil.contract import MEAS
 
 DT = ctl.DT
 MAX_ERR_DEG = 30.0           # the switch-off must come before the attitude error reaches this
-W_M = V_M = 10.0             # the Assumption-4 bounds of spec/control.md
+W_M = V_M = 10.0             # the Assumption-4 bounds of docs/spec/control.md
 TOL_BOUND = 1e-12
 
 

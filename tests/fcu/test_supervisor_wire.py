@@ -41,7 +41,7 @@ TRIP_WINDOW_S = (29.0, 30.5)   # the wire runs tripped at 29.5 and 30.0 s
 E1_AT_TRIP_DEG = 10.0          # well inside the 15 deg backstop when the growth rule trips
 SETTLED_SIGMA2 = 0.5           # |sigma2| (rad/s) over the last 2 s: the baseline has recovered
 DIVERGED_SIGMA2 = 5.0
-W_M = 10.0                     # the Assumption-4 bound (spec/control.md)
+W_M = 10.0                     # the Assumption-4 bound (docs/spec/control.md)
 LAST_S = 2.0
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
-# spec/wire.md, default stream rates (Hz), judged by time_boot_ms (simulated time)
+# docs/spec/wire.md, default stream rates (Hz), judged by time_boot_ms (simulated time)
 STREAM_HZ = {"ATTITUDE": 50, "ATTITUDE_QUATERNION": 50, "ATTITUDE_TARGET": 10, "ACTUATOR_OUTPUT_STATUS": 10,
              "SYS_STATUS": 1, "NAMED_VALUE_FLOAT": 10, "GLOBAL_POSITION_INT": 5}
 RATE_TOL = 0.05            # relative

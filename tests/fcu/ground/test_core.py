@@ -1,4 +1,4 @@
-"""The ground contract without sockets: every bad input is refused the way spec/wire.md says, and counted."""
+"""The ground contract without sockets: every bad input is refused the way docs/spec/wire.md says, and counted."""
 
 from __future__ import annotations
 
