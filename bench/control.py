@@ -1,7 +1,8 @@
 """Benchmark of the control core and the in-process path: µs per control step, per simulated step, real-time factor.
 
 Run: `.venv/bin/python bench/control.py [--case 5] [--controller adaptive] [--duration 20]`. Warm (the numba
-caches are loaded first). The issue-3 target is `gcs reproduce` (13 runs x 20 s) in <= 15 s wall on 2 cores.
+caches are loaded first). The target is `gcs reproduce` (13 runs x 20 s) in <= 15 s wall on 2 cores: the thesis'
+table while one waits.
 """
 
 from __future__ import annotations

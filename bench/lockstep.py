@@ -4,8 +4,9 @@
 Run: `python bench/lockstep.py [--seconds S]`. Prints steps/s of each, then `rrd ratio: c/b` (rate with `--rrd`
 on both processes over the rate without), `realism ratio: d/b`, and ends with `ratio: b/a`. (b) and (c) fly the
 thesis' clean plant (`--realism off`), as they did before the realism existed.
-Targets: (b) >= 4,000 steps/s (10x real time) on a 2-core machine, ratio >= 0.5 (issue 4); rrd ratio >= 0.9
-(issue 5).
+Targets: (b) >= 4,000 steps/s (10x real time: `gcs case` and the tests fly over the wire) on a 2-core machine,
+ratio >= 0.5 (the physics and the control at least as costly as the transport, no more); rrd ratio >= 0.9
+(recording costs at most a tenth of the rate).
 """
 
 from __future__ import annotations

@@ -1,15 +1,17 @@
 """Evaluation of the robust attitude law (CTL_MODE 1, `fcu.robust`) against the thesis' baseline and NN.
 
-Flies every flight of the issue's goals 1-5 in-process (`gcs.sim.run`) with baseline, adaptive (the thesis' NN)
-and robust, prints one table and checks each goal; `--mc N` runs goal 6 (N paired random flights, 2 workers);
-`--timing` times the control kernel alone (goal 7).
+Flies the named flights in-process (`gcs.sim.run`) with baseline, adaptive (the thesis' NN) and robust, prints one
+table and checks each criterion the robust law was built to meet (`check_goals`: better than the baseline on every
+named flight, cases 2 and 3 within 1 %, at least the thesis NN in cases 4, 5 and 7, the demo's post-step yaw
+swing, holding a large moment step, better at 1.4x the rotor time constant); `--mc N` flies N paired random
+flights (2 workers); `--timing` times the control kernel alone (robust at most 2x the thesis NN's cost).
 
 Run: `PYTHONPATH=. .venv/bin/python bench/robust_eval.py [--goals] [--mc 1000] [--timing] [--params JSON]`
 (`--noise SEED`: with sensor errors; `--ablate`: each mechanism off in turn).
 
 Every flight is a scenario file (plant/scenario_files/FORMAT.md): a shipped one by name, or one written here as
 TOML text (`FILES`: pay05, pay05-0, yaw30, dstep-2; `with_rotor_lag`: a shipped file with
-vehicle.rotor_time_constant_scale; `mc_flight`: goal 6's random flights), flown for the file's duration.
+vehicle.rotor_time_constant_scale; `mc_flight`: the paired random flights), flown for the file's duration.
 
 A flight loses control (`lost`) when its tilt error - the angle between the commanded body z axis (from the
 filtered command the loops track) and the actual one - stays above 30 deg for more than 1 s, the tilt passes
@@ -123,7 +125,8 @@ def _header(name: str, description: str, controllers: str = '["baseline", "adapt
             f"controllers = {controllers}\n")
 
 
-#: The issue's flights beyond the shipped scenarios, each a scenario file (key -> its TOML text).
+#: The named flights beyond the shipped scenarios (a heavier payload, one held from t = 0, a yaw step, a
+#: moment step), each a scenario file (key -> its TOML text).
 FILES: dict[str, str] = {
     "pay05": _header("pay05", "payload's commands, a 0.5 kg point mass held 5-15 s") + GAMMA_005
     + PAYLOAD_COMMANDS + """
@@ -378,7 +381,7 @@ def score(r: sim.RunResult) -> dict:
     return out
 
 
-# --- the goals' flights ---------------------------------------------------------------------------------------
+# --- the named flights ----------------------------------------------------------------------------------------
 
 NAMED = ["1", "2", "3", "4", "5", "6", "7", "payload", "stress-payload0", "stress-dstep", "demo", "pay05",
          "pay05-0", "yaw30", "dstep-2", "stress-dstep2"]
@@ -409,7 +412,7 @@ def _pool(jobs: int) -> ProcessPoolExecutor:
 
 def run_goals(params: dict, controllers: tuple[str, ...] = ("baseline", "adaptive", "robust"), jobs: int = 2,
               only: list[str] | None = None) -> dict:
-    """Every flight of goals 1-5 with each controller: {key: {controller: score}}."""
+    """Every named flight with each controller: {key: {controller: score}}."""
     fl = [f for f in flights() if only is None or f.key in only]
     plan = [(f, c, params) for f in fl for c in controllers]
     res: dict = {}
@@ -476,10 +479,10 @@ def print_table(res: dict) -> None:
         print(f"{k:>22} {row} {ratio}   " + "; ".join(notes))
 
 
-# --- goal 6: Monte Carlo --------------------------------------------------------------------------------------
+# --- Monte Carlo: paired random flights -----------------------------------------------------------------------
 
 def sample(i: int, seed: int = 2024) -> dict:
-    """The i-th random flight of goal 6 (independent streams per index)."""
+    """The i-th paired random flight (independent streams per index)."""
     rng = np.random.default_rng([seed, i])
     return {"i": i, "mass": float(rng.uniform(0.0, 0.5)), "t_grasp": float(rng.uniform(2.0, 10.0)),
             "hold": float(rng.uniform(3.0, 10.0)), "inertia": [float(v) for v in rng.uniform(0.7, 1.3, 3)],
@@ -535,7 +538,7 @@ def summarise_mc(rows: list[dict]) -> dict:
             "worst": sorted(rows, key=lambda r: -r["robust"]["rms"] / r["baseline"]["rms"])[:5]}
 
 
-# --- goal 7: timing -------------------------------------------------------------------------------------------
+# --- timing: the robust step's cost against the thesis NN's ---------------------------------------------------
 
 def timing(calls: int = 20000, params: dict | None = None) -> dict:
     """Mean µs per control_kernel call, thesis NN (case 5) vs robust, same state and measurement (best of 5)."""
@@ -642,13 +645,14 @@ def run_ablations(jobs: int = 2) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--goals", action="store_true", help="fly goals 1-5 (baseline, adaptive, robust)")
+    ap.add_argument("--goals", action="store_true",
+                    help="fly the named flights (baseline, adaptive, robust) and check the criteria")
     ap.add_argument("--only", default=None, help="comma-separated flight keys")
     ap.add_argument("--robust-only", action="store_true", help="fly the robust law only")
-    ap.add_argument("--mc", type=int, default=0, help="goal 6: number of paired random flights")
+    ap.add_argument("--mc", type=int, default=0, help="number of paired random flights (Monte Carlo)")
     ap.add_argument("--mc-start", type=int, default=0)
     ap.add_argument("--mc-out", default=None, help="write the Monte Carlo rows as JSON here")
-    ap.add_argument("--timing", action="store_true", help="goal 7: time control_kernel")
+    ap.add_argument("--timing", action="store_true", help="time control_kernel (robust against the thesis NN)")
     ap.add_argument("--params", default="{}", help="JSON parameter overrides for the robust law")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--ref", default=None, help="JSON cache of the baseline and NN results (written if absent)")

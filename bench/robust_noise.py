@@ -1,7 +1,7 @@
-"""Issue 14's goal 5, noise part: the robust law against the baseline with the plant's default sensor noise.
+"""The robust law against the baseline with the plant's default sensor noise: does it stay better with real sensors?
 
 Run: `python bench/robust_noise.py [--seeds 0,1,2]`. Flies cases 4 and 5, payload, stress-payload0 and the demo
-profile in-process with `plant.realism.config.Realism(enabled=True, drag=False, wind=False)` (the realism issue's
+profile in-process with `plant.realism.config.Realism(enabled=True, drag=False, wind=False)` (plant realism's
 default sensor errors on what the fcu reads; the score is on the true attitude) and prints each flight's RMS with
 both controllers, per seed, and whether robust is better in every one.
 """

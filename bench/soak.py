@@ -3,10 +3,10 @@
 Run: `python bench/soak.py [--sim-seconds 3600] [--realism on|off]`. Prints the resident memory of both processes
 at start (after warm-up) and at the end, steps/s over the first and the last minute of simulated time (from the
 plant's status lines), every counter of both summaries and what the plant's realism did (on by default, as for
-any flight from a ground tool: drag, wind, sensor noise). Targets (issue 6): memory growth < 20 MB per process,
-last-minute rate >= 0.9 x first-minute rate, zero lost steps; (issue 15) with realism on, no int16 velocity
-saturation (without drag the profile's tilted segments accelerate the vehicle without end: 2.0 M saturations
-an hour).
+any flight from a ground tool: drag, wind, sensor noise). Targets (a vehicle left up for an hour neither leaks nor
+slows): memory growth < 20 MB per process, last-minute rate >= 0.9 x first-minute rate, zero lost steps; with
+realism on, no int16 velocity saturation (without drag the profile's tilted segments accelerate the vehicle
+without end: 2.0 M saturations an hour).
 """
 
 from __future__ import annotations

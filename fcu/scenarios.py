@@ -39,10 +39,11 @@ from plant import scenario_file as sf
 
 THESIS_CONTROLLERS = ("baseline", "adaptive")       # the thesis' law (CTL_MODE 0), without and with the NN
 CONTROLLERS = (*THESIS_CONTROLLERS, "robust")         # robust: the robust law of `fcu.robust` (CTL_MODE 1)
-DEFAULT_CONTROLLER = "robust"        # what `gcs demo` and `gcs sitl` fly unless told otherwise (issue 14, goal 7)
+DEFAULT_CONTROLLER = "robust"        # what `gcs demo` and `gcs sitl` fly unless told otherwise: the
+                                     # law that scores best on every named flight (docs/control-laws.md)
 ABOUT = {"baseline": "the cascaded sliding-mode control alone, Sec. 3.1",
          "adaptive": "the thesis' adaptive NN on the sliding-mode control, Sec. 3.3",
-         "robust": "the sliding-mode control on the whole AB model with a composite moment estimate, issue #14"}
+         "robust": "the sliding-mode control on the whole AB model with a composite moment estimate, beyond the thesis"}
 N_LINKS = 2                          # the fcu's nominal model: the thesis' 2-link arm
 
 

@@ -9,7 +9,7 @@ from gcs import sim
 
 def table_rows(runs: list[dict], robust: list[dict] | None = None) -> list[dict]:
     """Rows of the side-by-side table: thesis, ours, difference; the adaptive/baseline ratio per case; and, on
-    each case's last row, the robust law's RMS (issue 14) and its ratio to the baseline."""
+    each case's last row, the robust law's RMS (`fcu.robust`) and its ratio to the baseline."""
     by = {(str(r["case"]), r["controller"]): r for r in runs}
     rob = {str(r["case"]): r for r in robust or []}
     last = {str(r["case"]): i for i, r in enumerate(runs)}

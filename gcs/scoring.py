@@ -1,8 +1,8 @@
 """The scores of a flight, written once: the Euler error (yaw wrapped), its RMS, joint RMS, lost or holds.
 
-Every report uses these (`gcs reproduce`, `gcs run`, `gcs case`, `gcs demo`, the sweeps): spec/control.md's score is
-the RMS of the norm of the 3-vector Euler error against the raw command, in degrees, over all control steps; a
-flight is lost or holds by `lost`, the one definition of issue 13.
+Every report uses these (`gcs reproduce`, `gcs run`, `gcs case`, `gcs demo`, the sweeps): docs/spec/control.md's
+score is the RMS of the norm of the 3-vector Euler error against the raw command, in degrees, over all control steps; a
+flight is lost or holds by `lost`, the one definition (so no two reports can disagree on a flight).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ def rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(nrm ** 2)))
 
 
-#: A flight *loses control* (issue 13; every report, sweep and test uses `lost`) when any of these happens, and
+#: A flight *loses control* (every report, sweep and test uses `lost`, so they agree) when any of these happens, and
 #: otherwise it *holds*:
 LOST_TILT_ERR_DEG = 30.0         # deg: the tilt error (commanded against actual body z, filtered command) ...
 LOST_TILT_ERR_S = 1.0            # s: ... stays above LOST_TILT_ERR_DEG for more than this;
@@ -45,7 +45,7 @@ def scores(euler: np.ndarray, cmd: np.ndarray, q: np.ndarray, q_cmd: np.ndarray,
            cmd_filtered: np.ndarray | None = None, altitude: np.ndarray | None = None,
            ground_m: float | None = None, values: np.ndarray | None = None,
            rows: np.ndarray | None = None) -> dict[str, object]:
-    """spec/control.md's scores: RMS of ||e|| (deg) against cmd, per-axis RMS, joint RMS, the largest ||e||, all
+    """docs/spec/control.md's scores: RMS of ||e|| (deg) against cmd, per-axis RMS, joint RMS, the largest ||e||, all
     finite; and whether the flight was lost (`lost`, over the whole flight, against cmd_filtered: the command the
     loops tracked, cmd when not given).
 
@@ -125,7 +125,7 @@ def _first(flag: np.ndarray) -> int | None:
 
 def lost(euler: np.ndarray, cmd_filtered: np.ndarray, dt_s: float = DT_S, *, altitude: np.ndarray | None = None,
          ground_m: float | None = None, values: np.ndarray | None = None) -> str | None:
-    """Why a flight *loses control*, or None: it *holds* (the one definition, issue 13).
+    """Why a flight *loses control*, or None: it *holds* (the one definition every report uses).
 
     Lost when its tilt error (the angle between the commanded and the actual body z axis, against the filtered
     command: the one the loops tracked) stays above LOST_TILT_ERR_DEG for more than LOST_TILT_ERR_S; its tilt

@@ -20,7 +20,7 @@ def test_gcs_demo_flies_the_profile_and_writes_its_recording(tmp_path, procs):
     for what in ("roll +10 deg", "grab the 0.3 kg payload", "release, arm home", "overall attitude RMS"):
         assert what in out, what
     assert "processes exited {'fcu': 0, 'plant': 0}" in out
-    # AND it flew the default controller, the robust law (issue 14), selected over the wire
+    # AND it flew the default controller, the robust law, selected over the wire
     assert "controller: robust (the sliding-mode control on the whole AB model" in out
     assert "(PARAM_SET NN_ENABLE 0, echoed 0; CTL_MODE 1, echoed 1)" in out
     # AND the recording it announces is one verified file

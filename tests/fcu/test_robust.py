@@ -1,6 +1,7 @@
 """Tests of the robust attitude law (CTL_MODE 1, fcu.robust): the thesis' law untouched, the inversion of the whole
 nominal AB model, the priority mixer, the composite estimate, determinism on the wire path, the safety envelope
-around it, and the issue's goals on the named flights (against the thesis' baseline and NN flown alongside).
+around it, and the criteria it was built to meet on the named flights (against the thesis' baseline and NN flown
+alongside).
 
 Expectations come from the nominal AB model itself (`plant.kernels.ab_kernel`), the mixer's equations, the flights
 of the thesis' law and hand-derived timings; never from the robust law's own diagnostics alone.
@@ -35,9 +36,9 @@ TOL_EXACT = 1e-12
 TOL_ID = 1e-9                 # identities through a 6x6 Cholesky solve and a 3x3 inverse
 ROBUST = {"CTL_MODE": 1.0}
 TILT_LOST_DEG = 60.0          # a flight that tilts beyond this has lost control (bench/robust_eval.py's rule)
-RP_MAX_DSTEP2_DEG = 10.0      # goal 4: roll/pitch error bound while yaw saturates in stress-dstep2
-WITHIN_2_3 = 1.01             # goal 1b: cases 2 and 3 (on the command filter's floor) within 1 % of the baseline
-LAG = 1.4                     # goal 5: the plant's rotor time constant / the fcu's
+RP_MAX_DSTEP2_DEG = 10.0      # roll/pitch error bound while yaw saturates in stress-dstep2
+WITHIN_2_3 = 1.01             # cases 2 and 3 (on the command filter's floor) within 1 % of the baseline
+LAG = 1.4                     # a slower rotor than the fcu models: the plant's time constant / the fcu's
 
 
 def meas_of(euler, w_B, q=None, q_dot=None, tau=None) -> np.ndarray:
@@ -343,7 +344,7 @@ def test_failure_detector_cuts_the_robust_law_0_3_s_after_the_tilt_passes_60_deg
     assert np.all(np.array(outs[119:]) == 0.0) and np.all(np.array(outs[:119])[:, :4] > 0.0)
 
 
-# --- the issue's goals on the named flights -----------------------------------------------------------------------
+# --- the criteria on the named flights ----------------------------------------------------------------------------
 
 #: The goals' flights beyond the shipped scenarios, as scenario files (TOML text): the 0.5 kg payload held from
 #: t = 0 on payload.toml's commands (phi1, altitude hold, the gripper saying hold over [5, 15) s, passed through),

@@ -1,4 +1,4 @@
-"""Issue 14's goal 5, noise part: the robust law stays better than the baseline with the plant's default sensor
+"""With real sensors too: the robust law stays better than the baseline with the plant's default sensor
 errors on what the fcu reads (plant realism: noise on, drag and wind off), scored on the true attitude."""
 
 from __future__ import annotations

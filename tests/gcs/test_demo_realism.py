@@ -1,4 +1,4 @@
-"""`gcs demo` with the plant's default realism against the same demo without it (issue 15), on the in-process path.
+"""`gcs demo` with the plant's default realism against the same demo without it, on the in-process path.
 
 The bound: every segment's RMS against the plant's true attitude at most max(1.5 x the clean demo's, that + 0.5
 deg), with no failsafe (the safety envelope on, as a ground-tool flight flies it) and the NN on throughout. The

@@ -10,7 +10,7 @@ import pytest
 from fcu import scenarios as fscen
 from gcs import cli, report, reproduce
 
-MAX_ERR_DEG = 30.0           # "bounded": the largest Euler error norm of any run (issue 3)
+MAX_ERR_DEG = 30.0           # "bounded": the largest Euler error norm of any run
 
 
 @pytest.fixture(scope="module")
@@ -64,7 +64,7 @@ def test_reproduce_prints_the_readme_table(reproduced):
 
 def test_reproduce_outputs_record_version_seed_params(reproduced):
     doc, out = reproduced
-    # JSON shape of issue 3
+    # the JSON's shape: runs, wall time, version; per run the seed, the parameters and the scores
     assert {"runs", "wall_s", "version"} <= set(doc)
     for r in doc["runs"]:
         assert {"case", "controller", "rms_deg", "rms_axis_deg", "joint_rms_deg", "max_err_norm_deg", "gamma",

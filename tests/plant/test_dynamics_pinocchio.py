@@ -13,7 +13,7 @@ from plant.model import Model
 from plant.payload import Payload
 from plant.state import Layout
 
-TOL_ABA = 1e-9            # issue acceptance; a correct recursion lands near 1e-12
+TOL_ABA = 1e-9            # docs/spec/dynamics.md's acceptance; a correct recursion lands near 1e-12
 N_RANDOM = 240
 
 

@@ -728,8 +728,8 @@ def test_resolve_takes_a_path_and_refuses_anything_else(tmp_path: Path):
         sf.shipped("paylod")
 
 
-# What the thesis (Tables 4.4-4.6) and the issues say each shipped scenario is, written out by hand: controllers,
-# profile, thrust, gamma_w = gamma_v, Delta, payload, the thesis' RMS (Tables 4.7, 4.8), duration.
+# What the thesis (Tables 4.4-4.6) and docs/spec/control.md say each shipped scenario is, written out by hand:
+# controllers, profile, thrust, gamma_w = gamma_v, Delta, payload, the thesis' RMS (Tables 4.7, 4.8), duration.
 D1, D2 = "delta1", "delta2"
 SHIPPED = {
     "1": (("baseline",), "phi1", "trim", None, None, None, {"baseline": 0.7907}, 20.0),
@@ -768,7 +768,7 @@ def test_shipped_files_say_what_the_thesis_cases_are():
         assert s.vehicle.is_thesis and s.initial.is_default and s.realism == sf.Realism() and s.sampled == {}
 
 
-# Today's command profiles as the thesis writes them (Eq. 4.3) and spec/control.md's joint commands: the reference
+# Today's command profiles as the thesis writes them (Eq. 4.3) and docs/spec/control.md's joint commands: the reference
 # the shipped files are checked against to the bit (the code that flew them before the files, copied here).
 A1, A2, A3 = math.radians(6.0), math.radians(6.0), math.radians(10.0)
 Q1_AMP, Q2_AMP, Q_RATE = math.radians(30.0), math.radians(20.0), 0.5
@@ -836,7 +836,7 @@ def test_shipped_delta_is_the_thesis_delta_to_the_bit_at_rk4_sub_times():
                for t in ts[:100])
 
 
-#: The `gcs demo` profile as the README and issue 5 describe it (ground steps: sim time, roll pitch yaw deg as a
+#: The `gcs demo` profile as the README and gcs/demo.py describe it (ground steps: sim time, roll pitch yaw deg as a
 #: ground tool sends them, joints deg, gripper; None keeps what is in force), 30 s long.
 DEMO_STEPS = (
     (1.0, (0.0, 0.0, 0.0), None, None),
