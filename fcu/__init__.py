@@ -2,7 +2,7 @@
 
 | part | what it holds |
 |---|---|
-| `params`, `layouts`, `target`, `kernels`, `controller`, `scenarios` | the control core: pure, compiled |
+| `params`, `layouts`, `target`, `kernels`, `robust`, `controller`, `scenarios` | the control core: pure, compiled |
 | `ground` | the vehicle's ground-station contract (modes, commands, parameters, streams, signing); no I/O |
 | `process` | the `fcu` process shell, its ground links, its recording and MAVLink log |
 """

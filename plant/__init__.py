@@ -2,10 +2,12 @@
 
 | part | what it holds |
 |---|---|
-| `params`, `model`, `layout`, `state`, `frames`, `kernels`, `dynamics`, `payload`, `scenarios`, `trajectory` | the physics core: pure; no transport, recording or environment side effects |
+| `params`, `model`, `layout`, `state`, `frames`, `euler321`, `kernels`, `dynamics`, `payload` | the physics core: pure; no transport, recording or environment side effects |
+| `scenario_file`, `scenarios` | the scenario-file format (its shipped files in `scenario_files/`) and the plant's interpreter of it |
+| `realism` | plant realism: drag, wind and turbulence, sensor errors, rotor faults, their seeded random numbers |
 | `hil` | the HIL contract between plant and fcu: ids, ports, units, rounding, frames, messages, codec |
 | `runtime` | what both process shells use: UDP link, peer watchdog, stop and pacing, kernel cache, recording |
-| `process` | the `plant` process shell, its lockstep core and its recording |
+| `process` | the `plant` process shell, its lockstep core, its recording and its trajectory file (`trajectory`) |
 """  # noqa: E501
 
 __version__ = "0.1.0"
