@@ -1,4 +1,4 @@
-"""The README's two commands are the ones CI and users run."""
+"""The README's two commands are the ones CI and users run; the README stays short; its scenario file flies."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+README_MAX_LINES = 200       # what it is, install and demo, the commands, attaching tools, the packages, the docs
 
 
 def _readme_commands() -> list[str]:
@@ -24,11 +25,24 @@ def test_ci_runs_exactly_the_readme_test_command() -> None:
     assert "pytest" in cmds[1] and "gcs" in cmds[0]
 
 
-def test_the_readme_scenario_file_flies_as_the_readme_says(tmp_path) -> None:
-    # GIVEN the scenario file the README writes from scratch, and the output it shows for its sample 3
+def test_the_readme_opens_with_the_two_commands_and_stays_short() -> None:
+    # GIVEN the README
+    text = (ROOT / "README.md").read_text()
+    fences = re.findall(r"^```(\w*)$", text, re.M)[::2]       # the opening fence of each block
+    # THEN its first two code blocks are the shell commands: install and fly the demo, install and test
+    assert fences[:2] == ["sh", "sh"], fences[:3]
+    first = _readme_commands()[0]
+    assert first.startswith("python3 -m venv .venv && ") and first.endswith(" && .venv/bin/gcs demo")
+    # AND it is a page, not a manual: everything else is in docs/
+    n = len(text.splitlines())
+    assert n <= README_MAX_LINES, f"README.md has {n} lines (at most {README_MAX_LINES}): move the detail to docs/"
+
+
+def test_the_documented_scenario_file_flies_as_the_docs_say(tmp_path) -> None:
+    # GIVEN the scenario file docs/scenario-files.md writes from scratch, and the output it shows for its sample 3
     from gcs import sim
     from plant import scenario_file as sf
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "scenario-files.md").read_text()
     toml = re.findall(r"```toml\n(.+?)```", text, re.S)
     assert len(toml) == 1
     p = tmp_path / "grab.toml"
