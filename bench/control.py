@@ -58,7 +58,7 @@ def main() -> None:
     wall = time.perf_counter() - t
     steps = r.time_us.size
     print(f"control step (fcu.controller.step, NN {'on' if gains['NN_ENABLE'] else 'off'}): {us_ctl:8.2f} µs")
-    print(f"measurement (plant.hil.measure + core):                {us_meas:8.2f} µs")
+    print(f"measurement (plant.hil.contract.measure + core):       {us_meas:8.2f} µs")
     print(f"in-process simulated step (plant + fcu + wire rounding + traces), case {a.case} {a.controller}: "
           f"{wall / steps * 1e6:8.2f} µs")
     print(f"one case run: {a.duration:g} s simulated in {wall:.2f} s wall, real-time factor {a.duration / wall:.1f}x")

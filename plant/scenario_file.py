@@ -672,7 +672,7 @@ class Commands:
         """Raw Euler command (rad), its rate (rad/s) and acceleration (rad/s^2) at t (s), thesis frame.
 
         Setpoints: the target in force, rates zero. Channels in the mavlink frame: (roll, -pitch, -yaw), as
-        plant.hil.euler_from_mav (0.0 - x, so an empty channel stays +0.0).
+        plant.hil.contract.euler_from_mav (0.0 - x, so an empty channel stays +0.0).
         """
         if self.setpoints:
             return self._setpoint_state(t)[0], _Z3, _Z3

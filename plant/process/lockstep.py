@@ -181,7 +181,8 @@ class PlantCore:
                            vel16, arm32, int(sat))
 
     def advance(self, controls: np.ndarray) -> None:
-        """Integrate from t_k to t_k+1 with the fcu's float32 controls held (`plant.hil.decode_controls`' numbers).
+        """Integrate from t_k to t_k+1 with the fcu's float32 controls held (the numbers of
+        `plant.hil.contract.decode_controls`).
 
         One kernel call: decode, the realism's step (wind, faults), clip and count, RK4 (`plant.dynamics.Plant`'s
         arithmetic), accelerometer. Raises `plant.dynamics.Diverged` (state, realism state and time unchanged) if

@@ -43,10 +43,10 @@ class Link:
 
     `recv(timeout)` does one socket read and returns the frames of that datagram with the sender's address;
     `send(data, addr)` sends bytes. Nothing here knows any message type: the caller dispatches on get_type().
-    lean: parse with `plant.hilcodec` (the lockstep link: its four messages decode without pymavlink's per-byte
+    lean: parse with `plant.hil.codec` (the lockstep link: its four messages decode without pymavlink's per-byte
     parser; anything else still goes through pymavlink's decode) instead of pymavlink's `parse_buffer`.
     tap: when set, called with every raw datagram received (before parsing) and sent (before `sendto`), e.g. a
-    `fcu.tlog.TlogWriter.write`; None (the default) costs one attribute test per datagram.
+    `fcu.process.tlog.TlogWriter.write`; None (the default) costs one attribute test per datagram.
     """
 
     def __init__(self, bind: Address, system: int, component: int, what: str = "link", lean: bool = False) -> None:
