@@ -190,14 +190,27 @@ def test_package_docstrings_name_modules_that_exist() -> None:
     assert not bad, "\n".join(bad)
 
 
+def test_the_docs_name_modules_and_functions_that_exist() -> None:
+    # GIVEN every dotted plant/fcu/gcs name the README and docs/ cite (`gcs.scoring.lost`, `fcu.layouts.GI.RB_*`)
+    names = [(f.relative_to(ROOT).as_posix(), n) for f in _files(".md")
+             if f.relative_to(ROOT).parts[0] in ("README.md", "docs") for n in DOTTED.findall(f.read_text())]
+    # THEN each is a module, or a module's attribute (a trailing `_*` is a family: some attribute starts so)
+    bad = [f"{where}: {name}" for where, name in names if not _resolves(name)]
+    assert not bad, "\n".join(bad)
+
+
 def _resolves(dotted: str) -> bool:
+    """Whether a dotted name is a module or a module's attribute; `X.Y_` (cited as `X.Y_*`): some attribute of X
+    starts with Y_."""
     parts = dotted.split(".")
     for i in range(len(parts), 0, -1):
         try:
             obj = importlib.import_module(".".join(parts[:i]))
         except ImportError:
             continue
-        for attr in parts[i:]:
+        for k, attr in enumerate(parts[i:], i):
+            if attr.endswith("_") and k == len(parts) - 1:
+                return any(a.startswith(attr) for a in dir(obj))
             if not hasattr(obj, attr):
                 return False
             obj = getattr(obj, attr)
