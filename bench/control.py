@@ -1,7 +1,8 @@
 """Benchmark of the control core and the in-process path: µs per control step, per simulated step, real-time factor.
 
 Run: `.venv/bin/python bench/control.py [--case 5] [--controller adaptive] [--duration 20]`. Warm (the numba
-caches are loaded first). The issue-3 target is `gcs reproduce` (13 runs x 20 s) in <= 15 s wall on 2 cores.
+caches are loaded first). The target is `gcs reproduce` (13 runs x 20 s) in <= 15 s wall on 2 cores: the thesis'
+table while one waits.
 """
 
 from __future__ import annotations
@@ -57,7 +58,7 @@ def main() -> None:
     wall = time.perf_counter() - t
     steps = r.time_us.size
     print(f"control step (fcu.controller.step, NN {'on' if gains['NN_ENABLE'] else 'off'}): {us_ctl:8.2f} µs")
-    print(f"measurement (plant.hil.measure + core):                {us_meas:8.2f} µs")
+    print(f"measurement (plant.hil.contract.measure + core):       {us_meas:8.2f} µs")
     print(f"in-process simulated step (plant + fcu + wire rounding + traces), case {a.case} {a.controller}: "
           f"{wall / steps * 1e6:8.2f} µs")
     print(f"one case run: {a.duration:g} s simulated in {wall:.2f} s wall, real-time factor {a.duration / wall:.1f}x")
