@@ -20,7 +20,8 @@ KERNEL_SOURCES: tuple[str, ...] = (
     "plant/layout.py", "plant/state.py", "plant/frames.py", "plant/kernels.py", "plant/hil/contract.py",
     "plant/process/lockstep.py", "plant/realism/rng.py", "plant/realism/noise.py", "plant/realism/wind.py",
     "plant/realism/drag.py", "plant/realism/faults.py", "plant/realism/config.py", "fcu/params.py", "fcu/layouts.py",
-    "fcu/kernels.py", "fcu/robust.py", "fcu/position.py", "gcs/flight.py",
+    "fcu/kernels.py", "fcu/robust.py", "fcu/position.py", "fcu/smoothing.py",
+    "gcs/flight.py",
 )
 
 #: rerun logs a warning for every footerless part file we write on purpose (gcs merges them), and an error per
