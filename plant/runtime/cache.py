@@ -20,7 +20,7 @@ KERNEL_SOURCES: tuple[str, ...] = (
     "plant/layout.py", "plant/state.py", "plant/frames.py", "plant/kernels.py", "plant/hil/contract.py",
     "plant/process/lockstep.py", "plant/realism/rng.py", "plant/realism/noise.py", "plant/realism/wind.py",
     "plant/realism/drag.py", "plant/realism/faults.py", "plant/realism/config.py", "fcu/params.py", "fcu/layouts.py",
-    "fcu/kernels.py", "fcu/robust.py", "fcu/position.py", "fcu/smoothing.py",
+    "fcu/kernels.py", "fcu/robust.py", "fcu/position.py", "fcu/smoothing.py", "fcu/hover.py", "fcu/landing.py",
     "gcs/flight.py",
 )
 
