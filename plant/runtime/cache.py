@@ -21,7 +21,7 @@ KERNEL_SOURCES: tuple[str, ...] = (
     "plant/process/lockstep.py", "plant/realism/rng.py", "plant/realism/noise.py", "plant/realism/wind.py",
     "plant/realism/drag.py", "plant/realism/faults.py", "plant/realism/config.py", "fcu/params.py", "fcu/layouts.py",
     "fcu/kernels.py", "fcu/robust.py", "fcu/position.py", "fcu/smoothing.py", "fcu/hover.py", "fcu/landing.py",
-    "fcu/navigator.py", "fcu/estimator_attitude.py", "fcu/estimator_position.py",
+    "fcu/navigator.py", "fcu/estimator_attitude.py", "fcu/estimator_position.py", "fcu/arm_reaction.py",
     "gcs/flight.py",
 )
 
