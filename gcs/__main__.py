@@ -6,9 +6,15 @@ import sys
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Set up the kernel cache (before numba is imported), then run `gcs.cli.main`."""
+    """Refuse what `gcs.precheck` can tell is wrong (before the numerical stack is imported: at once), set up the
+    kernel cache (before numba is imported), then run `gcs.cli.main`."""
+    from gcs import precheck
     from plant.runtime import cache
 
+    why = precheck.check(sys.argv[1:] if argv is None else argv)
+    if why is not None:
+        print(why, file=sys.stderr)
+        return 2
     cache.setup()
     from gcs import cli
 

@@ -8,10 +8,14 @@ payload, the fcu its commands and parameters. The trajectory and the scores are 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
+import shutil
+import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -54,12 +58,12 @@ def score(traj_path: str | Path, case: str | fscen.FlightScenario, controller: s
 
 def fly(case: str, controller: str, ports: Ports, instance: int, speed: str, out: Path,
         duration_s: float | None = None, vs: ViewerSession | None = None, sample: int | None = None,
-        stem: str | None = None) -> dict[str, Any]:
+        stem: str | None = None, started: Callable[[], None] | None = None) -> dict[str, Any]:
     """One run over the wire; returns its JSON row (scores, both processes' counts, the trajectory file).
 
     case: a shipped scenario's name or a scenario file's path, flown at `sample` (None: nominal) by both
     processes. vs: a `gcs.viewer.ViewerSession` both processes log into (its recording id, its parts); the caller
-    merges. stem: of the output files (default case<case>).
+    merges. stem: of the output files (default case<case>). started: called once both processes answer.
     """
     fsc = fscen.load(case, sample)
     if duration_s is None:
@@ -67,7 +71,7 @@ def fly(case: str, controller: str, ports: Ports, instance: int, speed: str, out
     stem = f"{stem or f'case{case}'}_{controller}"
     traj, ps, fs_ = out / f"{stem}.npy", out / f"{stem}_plant.json", out / f"{stem}_fcu.json"
     which = ["--scenario", case] + ([] if sample is None else ["--sample", str(sample)])
-    pair = Pair(ports, instance, log_dir=out,
+    pair = Pair(ports, instance, log_dir=out, what="gcs case",
                 plant_args=[*which, "--realism", "off", "--duration", f"{duration_s:g}", "--speed", speed,
                             "--trajectory", str(traj), "--summary", str(ps), "--status-s", "0",
                             *(vs.child_args("plant") if vs is not None else [])],
@@ -77,6 +81,8 @@ def fly(case: str, controller: str, ports: Ports, instance: int, speed: str, out
         (out / f"{name}.log").unlink(missing_ok=True)
     t0 = time.perf_counter()
     pair.start()
+    if started is not None:
+        started()
     try:
         code = pair.wait_plant(timeout=max(120.0, 30 * duration_s))
     except KeyboardInterrupt:
@@ -123,8 +129,35 @@ def _run(args: argparse.Namespace) -> int:
     if not math.isfinite(duration):
         raise UserError(f"{f.source}: duration: \"inf\" has no end to fly to; give --duration SECONDS (or fly it "
                         "with `gcs sitl --scenario`)")
+    keep = args.keep_logs or args.out is not None
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix=f"quadarm-{stem}-"))
     out.mkdir(parents=True, exist_ok=True)
+    failed = True                             # a failure keeps the files (and says where); Ctrl-C does not
+    try:
+        runs = _fly_all(args, sc, case, label, ports, stem, duration, out, keep)
+        failed = False
+    except KeyboardInterrupt:
+        failed = False
+        raise
+    finally:
+        if not keep and failed and any(out.iterdir()):
+            print(f"gcs case: its logs are in {out}", file=sys.stderr, flush=True)
+        elif not keep:
+            shutil.rmtree(out, ignore_errors=True)
+        elif args.out is None:
+            print(f"gcs case: logs kept in {out}", flush=True)
+    doc = {"file": grun.describe(s), "runs": runs, "duration_s": duration,
+           "frame": "thesis (world z up, body z up); angles in degrees",
+           "transport": "processes over UDP MAVLink 2 (lockstep)"}
+    if args.json:
+        Path(args.json).write_text(json.dumps(doc, indent=1))
+        print(f"JSON: {args.json}")
+    return 0
+
+
+def _fly_all(args: argparse.Namespace, sc: fscen.FlightScenario, case: str, label: str, ports: Ports, stem: str,
+             duration: float, out: Path, keep: bool) -> list[dict[str, Any]]:
+    """Each controller's flight, its line printed; the rows (`fly`)."""
     runs = []
     from gcs import viewer
     vs = viewer.start(args)
@@ -141,30 +174,31 @@ def _run(args: argparse.Namespace) -> int:
         if len(controllers) > 1:
             vs.recording_id = f"{base_id}-{c}"      # one recording per run, all in the one --rrd file
         rec = vs.recorder("gcs")                    # the blueprint
+        up: list[bool] = []
         try:
-            r = fly(case, c, ports, args.instance, args.speed, out, duration, vs, args.sample, stem)
+            r = fly(case, c, ports, args.instance, args.speed, out, duration, vs, args.sample, stem,
+                    started=functools.partial(up.append, True))
         finally:
             with shielded(f"gcs case {args.file}"):
                 if rec is not None:
                     rec.close()
-                vs.merge_parts()
+                if up:
+                    vs.merge_parts()
+                else:                                # no flight: no recording of it
+                    vs.discard_parts()
+                    vs.stop_servers()
         th = r["thesis_rms_deg"]
         verdict = "holds" if r["holds"] else f"LOST ({r['lost_why']})"
+        where = f"trajectory {r['trace']}" if keep else "--out DIR keeps its trajectory"
         print(f"case {label} {c:<8s}: RMS {r['rms_deg']:.4f} deg (thesis {th if th is not None else '-'}), "
               f"{verdict}, {r['plant']['steps']} steps over UDP, resends {r['plant']['resends']}, "
-              f"{r['plant']['steps_per_s']:.0f} steps/s; trajectory {r['trace']}")
+              f"{r['plant']['steps_per_s']:.0f} steps/s; {where}")
         runs.append(r)
     vs.stop_servers()
     if vs.rrd is not None:
         print(f"recording: {vs.rrd}  (recording id{'s' if len(runs) > 1 else ''} "
               f"{', '.join(base_id + ('-' + r['controller'] if len(runs) > 1 else '') for r in runs)})")
-    doc = {"file": grun.describe(s), "runs": runs, "duration_s": duration,
-           "frame": "thesis (world z up, body z up); angles in degrees",
-           "transport": "processes over UDP MAVLink 2 (lockstep)"}
-    if args.json:
-        Path(args.json).write_text(json.dumps(doc, indent=1))
-        print(f"JSON: {args.json}")
-    return 0
+    return runs
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -179,7 +213,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="fly this controller only (default: each of the scenario's; robust flies any scenario)")
     p.add_argument("--speed", type=argtypes.speed_text, default="max", help="plant speed: max (default), 1 or N")
     p.add_argument("--json", default=None, help="write the results as JSON (gcs reproduce's shape + transport)")
-    p.add_argument("--out", default=None, help="directory for trajectories, summaries and logs (default: temp)")
+    p.add_argument("--out", default=None,
+                   help="directory for trajectories, summaries and logs, kept (default: a temporary folder, deleted "
+                        "after a good run, kept and named after a failed one)")
+    p.add_argument("--keep-logs", action="store_true", help="keep the temporary folder (its path is printed)")
     p.add_argument("--duration", type=argtypes.positive_seconds, default=None,
                    help="simulated seconds per run (default: the scenario's own, 20 s for the thesis' cases, 30 s "
                    "for demo)")

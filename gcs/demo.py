@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -17,7 +18,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from fcu import scenarios as fscen
-from fcu.ground.contract import MASK_ATTITUDE_HOLD_ALT, text_of
+from fcu.ground.contract import MASK_ATTITUDE_HOLD_ALT, Ports, text_of
 from gcs import advice, scoring
 from gcs.cli import UserError, about
 from gcs.client import Vehicle, add_signing_flag, quat_ned, result_name, signing_key
@@ -38,6 +39,7 @@ from gcs.telemetry import TelemetryLogger
 from plant.hil import contract as hil
 from plant.hil.codec import Message
 from plant.runtime import args as argtypes
+from plant.runtime import pacing
 
 #: One step of the profile: (sim time s, what a user does, roll pitch yaw deg or None, joints deg or None,
 #: "grab" / "release" / None).
@@ -135,6 +137,14 @@ def _send_step(v: Vehicle, att: tuple | None, joints: tuple | None, grip: str | 
             raise UserError(advice.explain(grip, result_name(r), v.reason))
 
 
+def _say_rate(v: Vehicle, told: int, quiet: bool) -> int:
+    """Print the fcu's STATUSTEXTs about falling behind real time (and being back) heard since index `told`."""
+    for text in v.statustexts[told:]:
+        if not quiet and text.startswith((pacing.RATE_SLOW, pacing.RATE_BACK)):
+            print(f"  {text}", flush=True)
+    return len(v.statustexts)
+
+
 def fly_profile(v: Vehicle, quiet: bool = False, tel: TelemetryLogger | None = None) -> list[dict]:
     """Send the profile's commands at their simulated times; returns per-segment RMS of the tracking errors as the
     fcu reports them (ATTITUDE, NAMED_VALUE_FLOAT Q1/Q2), and each segment's span of simulated time from the send
@@ -154,9 +164,11 @@ def fly_profile(v: Vehicle, quiet: bool = False, tel: TelemetryLogger | None = N
         return -1.0 if a is None else a.time_boot_ms * 1e-3
 
     v.on_message = scorer.sample
+    told = len(v.statustexts)
     for i, (t, what, att, joints, grip) in enumerate(PROFILE):
         while t_sim() < t:
             v.poll(0.05)
+            told = _say_rate(v, told, quiet)
         now = t_sim()
         if i > 0:
             segs.append({**scorer.close(PROFILE[i - 1], t), "sent_s": sent, "until_s": now, "att_deg": att_deg,
@@ -178,19 +190,44 @@ def fly_profile(v: Vehicle, quiet: bool = False, tel: TelemetryLogger | None = N
 
 
 def _run(args: argparse.Namespace) -> int:
-    from gcs import viewer
     ports = ensure_free(args, "gcs demo")     # before anything is created: an existing recording stays untouched
     fcu_signing = signing_args(args)
-    logs = Path(tempfile.mkdtemp(prefix="quadarm-demo-"))
+    keep = args.keep_logs or args.log_dir is not None
+    if args.log_dir is not None:
+        logs = Path(args.log_dir)
+        try:
+            logs.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UserError(f"--log-dir {args.log_dir}: {exc.strerror or exc}") from None
+    else:
+        logs = Path(tempfile.mkdtemp(prefix="quadarm-demo-"))
+    failed = True                             # a failure keeps the logs (and says where); Ctrl-C does not
+    try:
+        code = _fly(args, ports, logs, keep, fcu_signing)
+        failed = False
+        return code
+    except KeyboardInterrupt:
+        failed = False
+        raise
+    finally:
+        if keep or (failed and any(logs.iterdir())):
+            print(f"  demo: logs {'kept ' if keep else ''}in {logs}", flush=True)
+        else:
+            shutil.rmtree(logs, ignore_errors=True)
+
+
+def _fly(args: argparse.Namespace, ports: Ports, logs: Path, keep: bool, fcu_signing: list[str]) -> int:
+    """The demo itself: start the pair with its logs in `logs`, fly the profile, print the summary."""
+    from gcs import viewer
     traj, summary = logs / "plant-trajectory.npy", logs / "plant-summary.json"
     vs = viewer.start(args)
     pair = Pair(ports, args.instance, plant_args=["--speed", args.speed, "--status-s", "0", *realism_args(args),
                                                   "--trajectory", str(traj), "--summary", str(summary),
                                                   *vs.child_args("plant")],
                 fcu_args=["--status-s", "0", *vs.child_args("fcu"), *tlog_args(args), *fcu_signing],
-                log_dir=logs)
-    print(f"quadarm demo: starting plant + fcu (speed {args.speed}; plant realism {'on' if args.realism else 'off'}; "
-          f"logs in {logs})")
+                log_dir=logs, what="gcs demo")
+    print(f"quadarm demo: starting plant + fcu (speed {args.speed}; plant realism {'on' if args.realism else 'off'}"
+          + (f"; logs in {logs})" if keep else ")"))
     if vs.web_url:
         print(f"  web viewer at {vs.web_url}")
     rec = vs.recorder("gcs")
@@ -199,10 +236,12 @@ def _run(args: argparse.Namespace) -> int:
         print(f"  {note}")
     t0 = time.monotonic()
     grace = 0.0
+    flown = False
     try:
         pair.start()
         with Vehicle("127.0.0.1", ports.api, hil.system_id(args.instance),
                      signing_key=signing_key(args)) as v:
+            flown = True
             print(f"  vehicle {v.sysid} up on udp 127.0.0.1:{ports.api}; flying the ~30 s profile "
                   "(QGroundControl on UDP 14550 sees it live)")
             sets = []
@@ -221,8 +260,8 @@ def _run(args: argparse.Namespace) -> int:
     finally:
         with shielded("gcs demo"):
             codes = pair.stop(grace=grace)
-            finish_recording(vs, rec, "  demo")
-        if args.tlog:
+            finish_recording(vs, rec, "  demo", flown=flown)
+        if args.tlog and flown:
             print(f"  demo: tlog: {args.tlog}")
     report = _plant_report(traj, summary, segs)
     print("\n  segment                              attitude RMS        joint RMS   (deg, against the target in force)"
@@ -281,6 +320,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--tlog", metavar="FILE", help="the fcu records all its MAVLink traffic to this .tlog")
     add_realism_flag(p)
     add_signing_flag(p)
+    p.add_argument("--keep-logs", action="store_true",
+                   help="keep the plant's and the fcu's logs, trajectory and summary (default: deleted after a "
+                        "good flight, kept and named after a failed one)")
+    p.add_argument("--log-dir", metavar="DIR", default=None,
+                   help="write those files to DIR and keep them (default: a temporary folder)")
     from gcs import viewer
     viewer.add_flags(p, rrd_default="quadarm-demo.rrd")
     p.set_defaults(func=_run)

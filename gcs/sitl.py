@@ -17,15 +17,18 @@ from typing import TYPE_CHECKING
 
 from fcu.ground.contract import GCS_REMOTE, Ports
 from gcs.cli import UserError, about
+from gcs.precheck import busy_message, busy_ports, free_instance, ports_of  # noqa: F401  (re-exported)
 from gcs.telemetry import TelemetryLogger
 from plant.runtime import args as argtypes
+from plant.runtime import compiling
 
 if TYPE_CHECKING:
     from gcs.viewer import ViewerSession
     from plant.runtime.recording import Recorder
 
-START_S = 300.0                  # wall: how long a pair may take to answer (a first run compiles its kernels)
-START_NOTE_S = 4.0               # wall: after this, say why it takes so long
+START_S = 600.0                  # wall: how long a pair may take to answer (a first run compiles its kernels)
+START_NOTE_S = 5.0               # wall: a start that takes longer than this (not compiling) is said, with the time
+QUIET_S = 120.0                  # wall: ... while neither child compiles (starting up, or done compiling)
 CTRL_C_GRACE_S = 3.0             # wall: after Ctrl-C, how long the children get to finish on their own
 PR_SET_PDEATHSIG = 1             # prctl(2) option: the signal a child gets when its parent dies
 
@@ -44,54 +47,17 @@ def die_with_parent(parent_pid: int) -> Callable[[], None]:
     return _set
 
 
-def busy_ports(ports: Ports, host: str = "127.0.0.1") -> list[tuple[int, str]]:
-    """The ports a pair binds (plant HIL, fcu ground-tool, fcu API) that something else holds, with their roles."""
-    import socket
-    busy = []
-    for port, role in ((ports.hil, "the plant's HIL port"), (ports.gcs, "the fcu's ground-tool port"),
-                       (ports.api, "the fcu's API port")):
-        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            s.bind((host, port))
-        except OSError:
-            busy.append((port, role))
-        finally:
-            s.close()
-    return busy
-
-
-def free_instance(start: int, tries: int = 64) -> int | None:
-    """The first instance from start whose default ports are all free, or None within tries."""
-    for n in range(start, min(start + tries, argtypes.MAX_INSTANCE + 1)):
-        if not busy_ports(Ports.of(n)):
-            return n
-    return None
-
-
 def ensure_free(args: argparse.Namespace, command: str) -> Ports:
     """The pair's ports, checked free before anything starts (UserError naming the busy port and a free --instance).
 
     A command that starts its own plant and fcu must never fly a vehicle it did not start: with a port taken,
-    its fcu could not bind, and the API port would answer for somebody else's vehicle.
+    its fcu could not bind, and the API port would answer for somebody else's vehicle. (`gcs.precheck` says the
+    same before the numerical stack is imported; this is the check for callers that skip it.)
     """
-    ports = ports_of(args)
-    busy = busy_ports(ports)
-    if busy:
-        port, role = busy[0]
-        n = free_instance(args.instance + 1)
-        tip = (f"use --instance {n} (its ports are free), or " if n is not None else "") + "stop the vehicle there"
-        why = "its plant and fcu could not start there" if command == "gcs sitl" else \
-            f"{command} flies only a vehicle it starts itself"
-        raise UserError(f"UDP port {port} ({role} of instance {args.instance}) is in use — another vehicle (a "
-                        f"`gcs sitl`?) runs there, and {why}; {tip}")
-    return ports
-
-
-def ports_of(args: argparse.Namespace) -> Ports:
-    """The ports of `--instance N` (PX4's -i: +N on all but 14550), each overridden by its own flag."""
-    d = Ports.of(args.instance)
-    return Ports(args.hil_port or d.hil, args.gcs_port or d.gcs, args.api_port or d.api,
-                 args.api_remote or d.api_remote, args.gcs_remote)
+    why = busy_message(args, command)
+    if why is not None:
+        raise UserError(why)
+    return ports_of(args)
 
 
 @dataclass
@@ -103,49 +69,83 @@ class Pair:
     plant_args: list[str] = field(default_factory=list)
     fcu_args: list[str] = field(default_factory=list)
     log_dir: Path | None = None
+    what: str = "gcs"                # the command, in what is said while it waits ("gcs demo")
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
 
     def start(self, wait_s: float = START_S, quiet: bool = False) -> None:
         """Start the plant, then the fcu; wait until the fcu's API port answers (UserError if not).
 
-        On a first run the processes compile their kernels before they answer (~40 s on 2 cores): after
-        START_NOTE_S this says so once (unless quiet), and it waits while both children live, up to wait_s.
+        While a child compiles its kernels (its numba cache cold or stale: a first run after an install or an
+        update) this says so, with which kernel and the time so far (`plant.runtime.compiling`; quiet: not),
+        and waits up to wait_s in all; a child that neither answers nor compiles gets QUIET_S.
         """
+        import shutil
+        import tempfile
+
         py = sys.executable
         p, n = self.ports, str(self.instance)
         plant = [py, "-m", "plant.process", "--instance", n, "--port", str(p.hil), *self.plant_args]
         fcu = [py, "-m", "fcu.process", "--instance", n, "--plant", f"127.0.0.1:{p.hil}", "--gcs-port", str(p.gcs),
                "--gcs-remote", str(p.gcs_remote), "--api-port", str(p.api), "--api-remote", str(p.api_remote),
                *self.fcu_args]
-        for name, cmd in (("plant", plant), ("fcu", fcu)):
-            out = None
-            if self.log_dir is not None:
-                out = open(self.log_dir / f"{name}.log", "w")
-            self.procs[name] = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT if out else None,
-                                                start_new_session=False, preexec_fn=die_with_parent(os.getpid()))
-            time.sleep(0.2)
-            if self.procs[name].poll() is not None:
-                self.stop()
-                raise UserError(self._exited(name, "at start-up"))
+        if "--speed" in self.plant_args[:-1] and "--speed" not in self.fcu_args:     # the fcu says when it runs
+            fcu += ["--speed", self.plant_args[self.plant_args.index("--speed") + 1]]   # behind the plant's speed
+        status_dir = Path(tempfile.mkdtemp(prefix="quadarm-start-"))
+        status = {name: status_dir / f"{name}.json" for name in ("plant", "fcu")}
+        try:
+            for name, cmd in (("plant", plant), ("fcu", fcu)):
+                out = None
+                if self.log_dir is not None:
+                    out = open(self.log_dir / f"{name}.log", "w")
+                self.procs[name] = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT if out else None,
+                                                    env={**os.environ, compiling.STATUS_ENV: str(status[name])},
+                                                    start_new_session=False, preexec_fn=die_with_parent(os.getpid()))
+                time.sleep(0.2)
+                if self.procs[name].poll() is not None:
+                    self.stop()
+                    raise UserError(self._exited(name, "at start-up"))
+            self._wait(status, wait_s, compiling.Progress(self.what, quiet=quiet))
+        finally:
+            shutil.rmtree(status_dir, ignore_errors=True)
+
+    def _wait(self, status: dict[str, Path], wait_s: float, progress: compiling.Progress) -> None:
+        """Until the fcu's API port answers: said while the children compile (or start slowly); UserError
+        (children stopped) if a child exits, or at the deadline."""
         from gcs.client import Vehicle
         t0 = time.monotonic()
-        end, noted = t0 + wait_s, quiet
+        active = t0                       # the last time a child was seen compiling
+        next_note = t0 + START_NOTE_S
         while True:
-            if not noted and time.monotonic() - t0 > START_NOTE_S:
-                print("gcs: plant and fcu are compiling their kernels (a first run after an install or an update "
-                      "takes up to a minute; later runs load them from the cache)", file=sys.stderr, flush=True)
-                noted = True
+            states = {name: compiling.read(path) for name, path in status.items()}
+            progress.update(states)
+            now = time.monotonic()
+            if progress.active:
+                active = now
+                next_note = now + START_NOTE_S
+            elif now >= next_note and not progress.quiet:
+                print(f"{self.what}: waiting for the plant and the fcu to start ({compiling.elapsed(now - t0)})",
+                      file=sys.stderr, flush=True)
+                next_note = now + compiling.EVERY_S
             try:
-                Vehicle("127.0.0.1", p.api, 1 + self.instance, timeout=1.0).close()
+                Vehicle("127.0.0.1", self.ports.api, 1 + self.instance, timeout=1.0).close()
+                progress.done()
                 return
             except UserError:
                 for name, pr in self.procs.items():
                     if pr.poll() is not None:
                         self.stop()
                         raise UserError(self._exited(name, "before it answered")) from None
-                if time.monotonic() > end:
+                now = time.monotonic()
+                if now - t0 > wait_s or (not progress.active and now - active > QUIET_S):
+                    doing = progress.active and "; ".join(f"the {w} was still compiling {c}"
+                                                          for w, c in progress.compiling.items())
                     self.stop()
-                    raise
+                    logs = f"; their logs: {self.log_dir}" if self.log_dir is not None else ""
+                    raise UserError(f"the plant and the fcu it started did not come up: the fcu's API port udp "
+                                    f"127.0.0.1:{self.ports.api} gave no answer within "
+                                    f"{compiling.elapsed(now - t0)}" + (f" ({doing})" if doing else "")
+                                    + f"{logs}; both are stopped — try again"
+                                    ) from None
 
     def _exited(self, name: str, when: str) -> str:
         """Why a child stopped: its exit code and the last line it printed (from its log, or above on the terminal)."""
@@ -245,10 +245,18 @@ def shielded(what: str) -> Iterator[None]:
         signal.signal(signal.SIGINT, old)
 
 
-def finish_recording(vs: ViewerSession, rec: Recorder | None, what: str) -> None:
-    """After the children have exited: close our part, merge the parts into the one file, stop a web server."""
+def finish_recording(vs: ViewerSession, rec: Recorder | None, what: str, flown: bool = True) -> None:
+    """After the children have exited: close our part, merge the parts into the one file, stop a web server.
+
+    flown False (the vehicle never came up): the parts are deleted and nothing is said, so no recording stands for
+    a flight that did not happen.
+    """
     if rec is not None:
         rec.close()
+    if not flown:
+        vs.discard_parts()
+        vs.stop_servers()
+        return
     out = vs.merge_parts()
     vs.stop_servers()
     if out is not None:
@@ -302,13 +310,15 @@ def _run(args: argparse.Namespace) -> int:
     vs = viewer.start(args)
     pair = Pair(ports, args.instance, plant_args=extra + vs.child_args("plant"),
                 fcu_args=(["--on-ground"] if on_ground else []) + ["--controller", args.controller]
-                + vs.child_args("fcu") + tlog_args(args) + fcu_signing)
+                + vs.child_args("fcu") + tlog_args(args) + fcu_signing, what="gcs sitl")
     rec = vs.recorder("gcs")            # the blueprint, and the telemetry lines of the panels
     tel = rec.attach(TelemetryLogger) if rec is not None else None
     v = None
     codes: dict[str, int | None] = {}
+    up = False
     try:
         pair.start()
+        up = True
         if (note := vs.parts_note("gcs sitl")) is not None:
             print(note, flush=True)
         if vs.web_url:
@@ -342,7 +352,7 @@ def _run(args: argparse.Namespace) -> int:
             if v is not None:
                 v.close()
             codes = pair.stop(grace=CTRL_C_GRACE_S if stop["sigint"] else 0.0)
-            finish_recording(vs, rec, "gcs sitl")
+            finish_recording(vs, rec, "gcs sitl", flown=up)
     print(f"gcs sitl: stopped (exit codes {codes})")
     return 0 if all(c == 0 for c in codes.values()) else 1
 

@@ -230,6 +230,13 @@ class ViewerSession:
         self.parts.clear()
         return self.rrd
 
+    def discard_parts(self) -> None:
+        """No run happened: delete the parts written so far (the file, if it was there before, stays as it was)."""
+        for p in dict.fromkeys(self.parts):
+            if p != self.rrd:
+                p.unlink(missing_ok=True)
+        self.parts.clear()
+
     def stop_servers(self) -> None:
         """Stop the web server this session started (a native viewer is left open for the user)."""
         for p in self.procs:

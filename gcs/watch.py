@@ -158,8 +158,13 @@ def watch(v: Vehicle, seconds: float, on_message: Callable[[object], None] | Non
 
 def run(args: argparse.Namespace) -> int:
     """`gcs watch`."""
-    from gcs import viewer
     from gcs.commands import connect
+    seconds = math.inf if args.seconds is None else args.seconds
+    if not (args.rerun or args.rrd or args.connect or args.web or args.viewer):
+        with connect(args) as v:             # no rerun sink: rerun (seconds to import) is not imported at all
+            watch(v, seconds)
+        return 0
+    from gcs import viewer
     from gcs.telemetry import TelemetryLogger
     if args.rerun and not (args.rrd or args.connect or args.web):
         args.viewer = True                   # --rerun alone: the native viewer
@@ -170,7 +175,7 @@ def run(args: argparse.Namespace) -> int:
     tel = rec.attach(TelemetryLogger) if rec is not None else None
     try:
         with connect(args) as v:
-            watch(v, math.inf if args.seconds is None else args.seconds, tel.log_message if tel else None)
+            watch(v, seconds, tel.log_message if tel else None)
     finally:
         from gcs.sitl import shielded
         with shielded("gcs watch"):

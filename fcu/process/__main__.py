@@ -10,6 +10,9 @@ def main(argv: list[str] | None = None) -> int:
     from plant.runtime import cache
 
     cache.setup()
+    from plant.runtime import compiling
+
+    compiling.child_setup("fcu")     # a parent waiting on this process reads what it compiles
     from fcu.process import cli
 
     return cli.main(argv)

@@ -31,7 +31,7 @@ from plant.model import default_model
 from plant.runtime import args as argtypes
 from plant.runtime import recording
 from plant.runtime.link import Address, Link, PortInUse
-from plant.runtime.pacing import SPIN_S, Stop
+from plant.runtime.pacing import SPIN_S, RateWatch, Stop
 from plant.runtime.watchdog import PeerWatch, Step, classify
 
 TLOG_ONCE_S = 0.002              # wall: a frame repeated within this is the same message sent to another peer
@@ -79,6 +79,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stall-ms", type=argtypes.positive_ms, default=500.0, help="stall timeout, wall ms (default 500)")
     p.add_argument("--status-s", type=argtypes.period_seconds, default=5.0,
                    help="status line period, wall s (0: never)")
+    p.add_argument("--speed", type=argtypes.parse_speed, default=1.0,
+                   help="the plant's --speed (1, N or max; default 1): below 0.9 of it for 5 s the fcu says the "
+                        "vehicle runs behind (console and STATUSTEXT), and again when it is back above 0.95")
     p.add_argument("--summary", default=None, help="write the exit summary as JSON to this file")
     signing.add_flags(p, " on both ground links (unsigned frames other than HEARTBEAT, RADIO_STATUS, "
                       "ADSB_VEHICLE, COLLISION are refused)")
@@ -173,6 +176,8 @@ class FcuProcess:
         self._airborne_z = self.model.gear_h + AIRBORNE_M   # base above this: in flight (a disarm needs force)
         self.fallbacks: list[dict[str, object]] = []   # every NN switch-off: sim time, reason code and text
         self._limited: ctl.Target | None = None              # the target whose tilt was last limited (said once)
+        self.rate = RateWatch(args.speed)                    # simulated time against the wall: said when behind
+        self.rate_events: list[dict[str, object]] = []
 
     def _set_scenario(self, args: argparse.Namespace) -> None:
         """--scenario / --controller: their parameters set at start-up (after --params); a scripted scenario refuses
@@ -304,6 +309,9 @@ class FcuProcess:
                     core: np.ndarray) -> None:
         """The step's events (NN switch-off, tilt limit, motor cut), its recording and its stream frames."""
         g = self.ground
+        now = time.monotonic()
+        if (behind := self.rate.step(now, meas.time_us * 1e-6)) is not None:
+            self._on_rate(meas.time_us, behind, now)
         g.in_flight = bool(core[M.P_W + 2] > self._airborne_z)
         omega_c, tau_c = (out.omega_c, out.tau_c) if g.armed else (np.zeros(4), np.zeros(self._n_links))
         if diag.fallback_tripped:
@@ -322,6 +330,14 @@ class FcuProcess:
         msgs = g.streams(tel)
         if msgs:
             self.gs.stream(msgs, time.monotonic())
+
+    def _on_rate(self, t_us: int, text: str, now: float) -> None:
+        """Simulated time fell behind the requested speed, or is back: said here and on every ground link."""
+        self.rate_events.append({"t_s": t_us * 1e-6, "text": text})
+        self._announce(text, mavlink2.MAV_SEVERITY_WARNING if self.rate.slow else mavlink2.MAV_SEVERITY_NOTICE, now)
+        if self.ground.events and self.ground.events[-1] == text:
+            self.ground.events.pop()             # logged here, with the time, not again by the ground poll
+        self.log(f"t={t_us * 1e-6:.1f} s: {text}")
 
     def _on_tilt_limited(self, target: ctl.Target) -> None:
         """The safety envelope flies this target at SAF_TILT_MAX: said once per target."""
@@ -456,6 +472,7 @@ class FcuProcess:
                    **asdict(self.stats), "bad_frames": self.hil.counters.bad_frames,
                    "ground": asdict(self.ground.counters), "hil_link": asdict(self.hil.counters),
                    "signed": self.signed, "nn_fallbacks": len(self.fallbacks), "nn_fallback_events": self.fallbacks,
+                   "rate_events": self.rate_events,
                    "contract_errors": self.contract_errors,
                    "scenario": None if self.scenario is None else {**self.scenario.scenario.meta(),
                                                                     "source": self.scenario.scenario.source},

@@ -10,6 +10,9 @@ def main(argv: list[str] | None = None) -> int:
     from plant.runtime import cache
 
     cache.setup()
+    from plant.runtime import compiling
+
+    compiling.child_setup("plant")     # a parent waiting on this process reads what it compiles
     from plant.process import cli
 
     return cli.main(argv)
