@@ -32,7 +32,7 @@ RATE_BACK = "back at"
 
 def times_real(x: float) -> str:
     """A speed factor for people: 0.42x, 1x, 4x."""
-    return f"{x:.2f}x" if x < 0.995 else f"{x:.3g}x"
+    return f"{x:.2f}x" if x < 0.995 else f"{x:.3g}x" if x < 100 else f"{x:.0f}x"
 
 
 class RateWatch:
@@ -79,7 +79,7 @@ class RateWatch:
         if not self.slow and frac < self.slow_below:         # at most 50 characters: one STATUSTEXT
             self.slow = True
             return f"{RATE_SLOW} {now} real time: the machine is busy" if self.speed == 1 else \
-                f"{RATE_SLOW} {now} real time, not {times_real(self.speed)}: machine busy"
+                f"{RATE_SLOW} {now}, not {times_real(self.speed)}: the machine is busy"
         if self.slow and frac > self.back_above:
             self.slow = False
             return f"{RATE_BACK} {now} real time" + ("" if self.speed == 1 else f" ({times_real(self.speed)} asked)")

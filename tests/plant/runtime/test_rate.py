@@ -60,7 +60,7 @@ def test_the_asked_speed_is_the_reference_and_max_is_never_slow():
     w = RateWatch(4.0)
     said = _feed(w, 0.0, 0.0, 10.0, 2.0)[2]
     # THEN it is said, naming both, in one STATUSTEXT (50 characters at most)
-    assert [t for _, t in said] == ["running at 2x real time, not 4x: machine busy"]
+    assert [t for _, t in said] == ["running at 2x, not 4x: the machine is busy"]
     assert all(len(t) <= 50 for _, t in said)
     # AND --speed max (inf) never says anything, however slow
     assert _feed(RateWatch(math.inf), 0.0, 0.0, 20.0, 0.01)[2] == []
