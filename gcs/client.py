@@ -165,6 +165,38 @@ class Vehicle:
         why = next((s for s in self.statustexts[n0:] if name in s), "no PARAM_VALUE")
         raise UserError(f"{name}: {why}" + self.signing_hint())
 
+    def param_set_many(self, values: dict[str, float], timeout: float = 3.0, rounds: int = 3
+                       ) -> dict[str, tuple[float, str | None]]:
+        """PARAM_SET of every value, pipelined: send them all, collect the echoes, resend the ones not echoed (up to
+        `rounds` rounds within timeout); per name, (the value in force as echoed, the refusal text if refused).
+
+        UserError naming the first parameter still without an echo at the end.
+        """
+        import re
+        n0 = len(self.statustexts)
+        got: dict[str, float] = {}
+        for _ in range(rounds):
+            missing = [n for n in values if n not in got]
+            if not missing:
+                break
+            for name in missing:
+                self.send(mav.MAVLink_param_set_message(self.sysid, hil.COMP_FCU, name.encode(), float(values[name]),
+                                                        mav.MAV_PARAM_TYPE_REAL32))
+            end = time.monotonic() + timeout / rounds
+            while len(got) < len(values) and time.monotonic() < end:
+                for m in self.poll(min(0.05, max(0.0, end - time.monotonic()))):
+                    if m.get_type() == "PARAM_VALUE" and (name := _text(m.param_id)) in values:
+                        got[name] = float(m.param_value)
+        self.poll(0.05)                              # a refusal's STATUSTEXT comes with its echo: any straggler
+        missing = [n for n in values if n not in got]
+        if missing:
+            why = next((s for s in self.statustexts[n0:] if missing[0] in s), "no PARAM_VALUE")
+            raise UserError(f"{missing[0]}: {why}" + (f" (and {len(missing) - 1} more without an echo)"
+                                                      if len(missing) > 1 else "") + self.signing_hint())
+        said = self.statustexts[n0:]
+        return {n: (got[n], next((s for s in said if re.search(rf"(?<![A-Z0-9_]){n}(?![A-Z0-9_])", s)), None))
+                for n in values}
+
     def param_list(self, timeout: float = 3.0) -> list[tuple[int, str, float]]:
         """Every parameter (PARAM_REQUEST_LIST; missing indices re-read one by one)."""
         self.send(mav.MAVLink_param_request_list_message(self.sysid, hil.COMP_FCU))

@@ -224,8 +224,9 @@ def _param_load(v: Vehicle, path: str) -> int:
         names = store.load(path)
     except (OSError, ValueError) as exc:
         raise UserError(str(exc)) from None
+    answers = v.param_set_many({name: store.values[name] for name in names})     # pipelined: one round trip
     for name in names:
-        got, refusal = v.param_set(name, store.values[name])
+        got, refusal = answers[name]
         if refusal:
             raise UserError(f"{refusal} (in force: {name} = {f32_text(got)})")
     print(f"loaded {len(names)} parameters from {path}")
