@@ -32,6 +32,7 @@ from plant.frames import euler_rows
 from plant.params import VALUES
 from plant.process.trajectory import read_trajectory
 from plant.runtime import args as argtypes
+from plant.runtime import compiling
 from plant.state import Layout
 
 if TYPE_CHECKING:
@@ -102,7 +103,8 @@ def fly(case: str, controller: str, ports: Ports, instance: int, speed: str, out
         raise UserError(f"case {case} {controller}: plant exited with code {code}; see {out}/{stem}_plant.log")
     p, f = json.loads(ps.read_text()), json.loads(fs_.read_text())
     name = fsc.name
-    m = score(traj, fsc, controller)
+    with compiling.announce("gcs case"):           # scoring's kernels, in this process
+        m = score(traj, fsc, controller)
     crit = fsc.scenario.criteria.for_controller(controller)
     counts = {"fallback_steps": int(f.get("nn_fallbacks", 0))}      # switch-offs: any is a fallback
     fails = scoring.failures(crit, {**m, "counts": counts})

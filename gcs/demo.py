@@ -39,7 +39,7 @@ from gcs.telemetry import TelemetryLogger
 from plant.hil import contract as hil
 from plant.hil.codec import Message
 from plant.runtime import args as argtypes
-from plant.runtime import pacing
+from plant.runtime import compiling, pacing
 
 #: One step of the profile: (sim time s, what a user does, roll pitch yaw deg or None, joints deg or None,
 #: "grab" / "release" / None).
@@ -263,7 +263,8 @@ def _fly(args: argparse.Namespace, ports: Ports, logs: Path, keep: bool, fcu_sig
             finish_recording(vs, rec, "  demo", flown=flown)
         if args.tlog and flown:
             print(f"  demo: tlog: {args.tlog}")
-    report = _plant_report(traj, summary, segs)
+    with compiling.announce("gcs demo"):           # the scoring's kernels, in this process
+        report = _plant_report(traj, summary, segs)
     print("\n  segment                              attitude RMS        joint RMS   (deg, against the target in force)"
           "\n                                        true   fcu's view")
     for s in segs:

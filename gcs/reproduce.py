@@ -26,6 +26,7 @@ from gcs import report, sim
 from gcs.cli import UserError, about
 from gcs.figures import case_figures
 from plant.runtime import args as argtypes
+from plant.runtime import compiling
 
 if TYPE_CHECKING:
     from gcs.viewer import ViewerSession
@@ -160,10 +161,12 @@ def reproduce(cases: list[str], duration_s: float | None, out: Path, params: dic
         (out / "figures").mkdir(parents=True, exist_ok=True)
         import matplotlib
         matplotlib.use("Agg")
-        import matplotlib.pyplot  # noqa: F401 - imported once here, inherited by forked workers
+        with compiling.fonts("gcs reproduce"):
+            import matplotlib.pyplot  # noqa: F401 - imported once here, inherited by forked workers
     plan = [(c, ctl) for c in cases for ctl in fscen.get(c).controllers]
     rplan = [(c, "robust") for c in cases if "robust" not in fscen.get(c).controllers] if robust else []
-    sim.run(cases[0], "adaptive" if "adaptive" in fscen.get(cases[0]).controllers else "baseline", 0.01)  # warm
+    with compiling.announce("gcs reproduce"):      # warm (the workers inherit it): said if it compiles
+        sim.run(cases[0], "adaptive" if "adaptive" in fscen.get(cases[0]).controllers else "baseline", 0.01)
     total = len(plan) + len(rplan) + (len(cases) if figures else 0)
     results: dict[tuple[str, str], dict] = {}
     fig_paths: list[str] = []

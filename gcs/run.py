@@ -26,6 +26,7 @@ from gcs.cli import UserError, about
 from plant import scenario_file as sf
 from plant import scenarios as pscen
 from plant.runtime import args as argtypes
+from plant.runtime import compiling
 
 if TYPE_CHECKING:
     from gcs.viewer import ViewerSession
@@ -133,7 +134,8 @@ def _run(args: argparse.Namespace) -> int:
     from gcs import viewer
     vs = viewer.start(args)
     t0 = time.perf_counter()
-    results = [sim.run(s, c, duration) for c in controllers]
+    with compiling.announce("gcs run"):          # a cold kernel cache: says what compiles, and for how long
+        results = [sim.run(s, c, duration) for c in controllers]
     rows, name = [], stem(s)
     try:
         (out / "traces").mkdir(parents=True, exist_ok=True)
@@ -145,7 +147,8 @@ def _run(args: argparse.Namespace) -> int:
         if not args.no_figures:
             import matplotlib
             matplotlib.use("Agg")
-            from gcs.figures import case_figures
+            with compiling.fonts("gcs run"):
+                from gcs.figures import case_figures
             figs = case_figures(s.name, {r["controller"]: r["trace"] for r in rows}, str(out), fs, name)
         rrds = _record(vs, results, ps, name) if vs.enabled else []
         doc = {"file": describe(s), "description": s.description, "duration_s": duration, "runs": rows,

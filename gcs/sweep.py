@@ -4,6 +4,7 @@ controller (paired), scores kept as Parquet rows, and a report of who wins where
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -145,8 +146,14 @@ def sweep(plan: Plan, out: Path, submit: Callable[..., Any], as_completed: Calla
     done = total - len(plan.samples) * len(plan.controllers)
     t0, last = time.monotonic(), 0.0
     grand = total
+    from plant.runtime import compiling
+    first_wait = contextlib.ExitStack()             # until the first batch: said with the time (the workers start,
+    first_wait.enter_context(compiling.waiting(     # load their kernels, or compile them on a first run)
+        "gcs sweep", "waiting for the first flights (the workers load their kernels, or compile them: minutes on a "
+        "first run)", every_s=15.0))
     try:
         for fut in as_completed(futures):
+            first_wait.close()
             rows = fut.result()
             first = rows[0]["sample"] if rows else 0
             tmp = parts / f".batch-{first:07d}.parquet"
@@ -160,6 +167,8 @@ def sweep(plan: Plan, out: Path, submit: Callable[..., Any], as_completed: Calla
         for f in futures:
             f.cancel()
         raise
+    finally:
+        first_wait.close()
     _progress(done, grand, t0, final=True)
     return done
 

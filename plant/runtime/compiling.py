@@ -167,6 +167,7 @@ class Progress:
         self.next_say = 0.0
         self.said_names: set[str] = set()
         self.compiling: dict[str, str] = {}
+        self._lock = threading.Lock()            # update() is called from a ticker and from the compiling thread
 
     def _say(self, text: str) -> None:
         if not self.quiet:
@@ -178,6 +179,10 @@ class Progress:
         return bool(self.compiling)
 
     def update(self, states: dict[str, State | None]) -> None:
+        with self._lock:
+            self._update(states)
+
+    def _update(self, states: dict[str, State | None]) -> None:
         now = self.clock()
         self.compiling = {who: s.compiling for who, s in states.items() if s is not None and s.compiling}
         if not self.compiling:
@@ -198,6 +203,10 @@ class Progress:
 
     def done(self) -> None:
         """The wait is over: say how long compiling took (nothing if nothing compiled)."""
+        with self._lock:
+            self._done()
+
+    def _done(self) -> None:
         if self.t0 is not None:
             self._say(f"kernels compiled in {elapsed(self.clock() - self.t0)}; they load from the cache next time")
             self.t0 = None
@@ -205,11 +214,11 @@ class Progress:
 
 
 @contextlib.contextmanager
-def announce(what: str, out: TextIO | None = None, poll_s: float = 0.5) -> Iterator[Progress]:
-    """In-process: while the block runs, say what numba compiles (and for how long) whenever it compiles (a
-    compile shorter than poll_s may pass unsaid)."""
+def announce(what: str, out: TextIO | None = None, poll_s: float = 1.0) -> Iterator[Progress]:
+    """In-process: while the block runs, say what numba compiles when it starts, every EVERY_S while it goes on
+    (checked each poll_s), and how long it took."""
     progress = Progress(what, out)
-    watch = Watch()
+    watch = Watch(lambda s: progress.update({"": s}))
     stop_listening = watch.install()
     done = threading.Event()
 
@@ -247,3 +256,25 @@ def waiting(what: str, doing: str, out: TextIO | None = None, every_s: float = E
     finally:
         done.set()
         t.join(1.0)
+
+
+FONTS = "matplotlib is building its font cache (once; later runs reuse it)"
+
+
+def font_cache_cold(cachedir: str | Path | None = None) -> bool:
+    """Whether matplotlib has no font cache yet (its first import of a figure then builds one: seconds to
+    minutes). cachedir: matplotlib's (default `matplotlib.get_cachedir()`)."""
+    if cachedir is None:
+        import matplotlib
+        cachedir = matplotlib.get_cachedir()
+    return not any(Path(cachedir).glob("fontlist-v*.json"))
+
+
+@contextlib.contextmanager
+def fonts(what: str, out: TextIO | None = None, cachedir: str | Path | None = None) -> Iterator[None]:
+    """Around the first import of matplotlib's figures: said with the time while its font cache is built."""
+    if not font_cache_cold(cachedir):
+        yield
+        return
+    with waiting(what, FONTS, out):
+        yield

@@ -99,13 +99,18 @@ def test_announce_says_an_in_process_compile_while_it_happens():
         return s
 
     out = io.StringIO()
-    # WHEN it is called inside `announce`, polled often
-    with compiling.announce("gcs run", out=out, poll_s=0.001):
+    # WHEN it is called inside `announce`
+    with compiling.announce("gcs run", out=out):
         quadarm_announce_kernel(np.arange(5.0))
     # THEN the kernel was named while it compiled, and the end said with the time
     text = out.getvalue()
     assert "gcs run: compiling the kernels" in text and "quadarm_announce_kernel" in text
     assert "gcs run: kernels compiled in 0 s" in text or "gcs run: kernels compiled in 1 s" in text
+    # AND a block that compiles nothing says nothing
+    out = io.StringIO()
+    with compiling.announce("gcs run", out=out):
+        quadarm_announce_kernel(np.arange(6.0))
+    assert out.getvalue() == ""
 
 
 def test_a_state_file_round_trips_and_a_missing_one_reads_none(tmp_path):
@@ -114,3 +119,47 @@ def test_a_state_file_round_trips_and_a_missing_one_reads_none(tmp_path):
     assert compiling.read(tmp_path / "plant.json") == s
     assert compiling.read(tmp_path / "fcu.json") is None
     assert [compiling.elapsed(x) for x in (0.4, 42.9, 60.0, 185.0)] == ["0 s", "42 s", "1 min 00 s", "3 min 05 s"]
+
+
+def test_the_font_cache_is_said_only_when_matplotlib_has_none(tmp_path):
+    import time as _t
+    cold, warm = tmp_path / "cold", tmp_path / "warm"
+    cold.mkdir()
+    warm.mkdir()
+    (warm / "fontlist-v390.json").write_text("{}")
+    assert compiling.font_cache_cold(cold) and not compiling.font_cache_cold(warm)
+    # WHEN a slow first import of the figures runs with no font cache, then with one
+    said = io.StringIO()
+    with compiling.fonts("gcs run", out=said, cachedir=cold):
+        _t.sleep(1.4)
+    with compiling.fonts("gcs run", out=said, cachedir=warm):
+        _t.sleep(1.4)
+    # THEN the wait was said once, with its time, and only for the cold cache
+    assert said.getvalue() == f"gcs run: {compiling.FONTS} (1 s)\n"
+
+
+def test_gcs_run_says_what_compiles_while_it_compiles(tmp_path, monkeypatch, capsys):
+    import numpy as np
+    from numba import njit
+
+    from gcs import cli, sim
+
+    real = sim.run
+
+    def cold_run(*a: object, **kw: object) -> object:     # a flight whose kernel is not in the cache yet
+        @njit(cache=False)
+        def quadarm_cold_flight_kernel(x):
+            s = 0.0
+            for i in range(x.shape[0]):
+                s += np.sin(x[i]) * np.cos(x[i]) + np.sqrt(abs(x[i])) + np.tanh(x[i])
+            return s
+        quadarm_cold_flight_kernel(np.arange(3.0))
+        return real(*a, **kw)
+
+    monkeypatch.setattr(sim, "run", cold_run)
+    # WHEN `gcs run` flies with a kernel to compile
+    assert cli.main(["run", "5", "--duration", "0.1", "--no-figures", "--out", str(tmp_path)]) == 0
+    err = capsys.readouterr().err
+    # THEN it said so, naming the kernel, and when it was done
+    assert "gcs run: compiling the kernels (a first run after an install or an update" in err, err
+    assert "quadarm_cold_flight_kernel" in err and "gcs run: kernels compiled in" in err, err
