@@ -164,7 +164,7 @@ def test_a_scenario_carries_its_own_duration_used_by_case_and_reproduce(monkeypa
     assert fscen.get("demo").duration_s == DEMO_S and fscen.get("5").duration_s == 20.0
     flown = []
 
-    def fly(case, controller, ports, instance, speed, out, duration_s=None, vs=None, sample=None, stem=None):
+    def fly(case, controller, ports, instance, speed, out, duration_s=None, vs=None, sample=None, stem=None, **kw):
         flown.append(duration_s)
         raise cli.UserError("stop here")
 
