@@ -98,8 +98,9 @@ def _pair_flags(p: argparse.ArgumentParser) -> None:
 
 
 def _sink_flags(p: argparse.ArgumentParser) -> None:
-    for flag in ("--rrd", "--connect", "--web-port", "--recording-id"):
+    for flag in ("--rrd", "--connect", "--recording-id"):
         p.add_argument(flag)
+    p.add_argument("--web-port", type=int)
     for flag in ("--viewer", "--web"):
         p.add_argument(flag, action="store_true")
 
@@ -118,13 +119,13 @@ def _parser(command: str) -> argparse.ArgumentParser:
     p = _Parser(prog=f"gcs {command}", add_help=False, exit_on_error=False, allow_abbrev=False)
     if command in ("run", "case"):
         p.add_argument("file")
-        p.add_argument("--sample")
-        p.add_argument("--duration")
+        p.add_argument("--sample", type=argtypes.sample)
+        p.add_argument("--duration", type=argtypes.positive_seconds)
         p.add_argument("--json")
         p.add_argument("--out")
     if command in ("demo", "case", "sitl"):
         _pair_flags(p)
-        p.add_argument("--speed")
+        p.add_argument("--speed", type=argtypes.speed_text)
         p.add_argument("--controller")
     if command == "run":
         p.add_argument("--controller")
@@ -136,12 +137,15 @@ def _parser(command: str) -> argparse.ArgumentParser:
             p.add_argument(flag)
         p.add_argument("--keep-logs", action="store_true")
     if command == "sitl":
-        for flag in ("--scenario", "--sample", "--realism", "--tlog", "--signing-key", "--signing-passphrase"):
+        for flag in ("--scenario", "--realism", "--tlog", "--signing-key", "--signing-passphrase"):
             p.add_argument(flag)
+        p.add_argument("--sample", type=argtypes.sample)
         p.add_argument("--on-ground", action="store_true")
     if command == "reproduce":
-        for flag in ("--cases", "--duration", "--out", "--json", "--jobs"):
+        for flag in ("--cases", "--out", "--json"):
             p.add_argument(flag)
+        p.add_argument("--duration", type=argtypes.positive_seconds)
+        p.add_argument("--jobs", type=int)
         p.add_argument("--param", action="append")
         for flag in ("--no-figures", "--no-robust", "--quiet"):
             p.add_argument(flag, action="store_true")
@@ -163,7 +167,10 @@ def check(argv: list[str]) -> str | None:
     command = argv[0]
     try:
         args, rest = _parser(command).parse_known_args(argv[1:])
-    except (_Unsure, argparse.ArgumentError, SystemExit, ValueError, TypeError):
+    except argparse.ArgumentError as exc:        # a value its option's type refuses: the command's own words
+        typed = exc.argument_name is not None and "invalid choice" not in str(exc)
+        return f"gcs {command}: {exc} (see `gcs {command} --help`)" if typed else None
+    except (_Unsure, SystemExit, ValueError, TypeError):
         return None
     if rest:
         return None

@@ -126,10 +126,24 @@ def test_the_light_parser_reads_each_option_as_the_command_declares_it():
         real = cli.build_parser([command])._subparsers._group_actions[0].choices[command]
         takes = {o: a.nargs != 0 for a in real._actions for o in a.option_strings}
         light = precheck._parser(command)
+        types = {o: a.type for a in real._actions for o in a.option_strings}
         for a in light._actions:
             for o in a.option_strings:
                 assert o in takes, (command, o)
                 assert (a.nargs != 0) == takes[o], (command, o)
+                assert a.type is None or a.type is types[o], (command, o)
+
+
+@pytest.mark.parametrize("argv", [["demo", "--instance", "x"], ["demo", "--speed", "abc"], ["case", "5", "--sample",
+                                  "-1"], ["run", "5", "--duration", "0"], ["reproduce", "--jobs", "x"],
+                                  ["sitl", "--api-port", "99999"]])
+def test_a_bad_value_is_refused_in_the_parsers_own_words(argv, capsys):
+    from gcs import cli
+    # GIVEN a value its option's type refuses; WHEN the full command line parser reads it
+    assert cli.main(argv) == 2
+    said = capsys.readouterr().err.strip()
+    # THEN the check without the numerical stack says exactly that
+    assert precheck.check(argv) == said
 
 
 @pytest.mark.process
@@ -142,7 +156,8 @@ def test_refusals_come_before_the_numerical_stack(tmp_path):
                 "rc = main(sys.argv[1:]); print(rc, time.monotonic() - t, "
                 "sorted(m for m in ('numpy', 'numba', 'rerun', 'matplotlib') if m in sys.modules))")
         for argv in (["demo", "--api-port", str(port)], ["case", "5", "--hil-port", str(port)],
-                     ["sitl", "--gcs-port", str(port)], ["run", "9"], ["case", str(tmp_path / "missing.toml")],
+                     ["sitl", "--gcs-port", str(port)], ["run", "9"], ["demo", "--speed", "fast"],
+                     ["case", str(tmp_path / "missing.toml")],
                      ["reproduce", "--cases", "1,paylod"]):
             # WHEN `gcs ARGV` runs in a fresh interpreter
             t0 = time.monotonic()
