@@ -117,7 +117,8 @@ def fly(case: str, controller: str, ports: Ports, instance: int, speed: str, out
                           "exit_codes": codes},
             "plant": {k: p[k] for k in ("steps", "resends", "stale", "rejected", "stalls", "sat_rotor",
                                         "sat_joint", "vel_saturated", "steps_per_s")},
-            "fcu": {k: f[k] for k in ("steps", "repeats", "stale", "rejected", "resets", "stalls")}}
+            "fcu": {k: f[k] for k in ("steps", "repeats", "stale", "rejected", "resets", "stalls")},
+            "rate_events": f.get("rate_events", [])}
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -195,6 +196,8 @@ def _fly_all(args: argparse.Namespace, sc: fscen.FlightScenario, case: str, labe
         print(f"case {label} {c:<8s}: RMS {r['rms_deg']:.4f} deg (thesis {th if th is not None else '-'}), "
               f"{verdict}, {r['plant']['steps']} steps over UDP, resends {r['plant']['resends']}, "
               f"{r['plant']['steps_per_s']:.0f} steps/s; {where}")
+        for e in r["rate_events"]:                  # the fcu fell behind the asked --speed (and came back)
+            print(f"  t={e['t_s']:.1f} s: {e['text']}")
         runs.append(r)
     vs.stop_servers()
     if vs.rrd is not None:
