@@ -13,7 +13,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 #: Written on sibling branches (the MAVSDK example and how a script waits); the README names them without a link.
 #: Empty this set once they are merged: the test then requires them like any other file.
-PENDING = {"docs/mavsdk.md", "docs/waiting.md"}
+PENDING = {"docs/mavsdk.md"}
 #: Where a repository path can start: the top-level folders, and `spec/` and `../shared/`, which the code used to cite
 #: (outside the repository, so every such citation fails).
 TOP = r"(?:\.\./shared/|\.ci/|docs/|spec/|plant/|fcu/|gcs/|bench/|tests/)"
