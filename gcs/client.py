@@ -204,6 +204,12 @@ def route(host: str, port: int) -> tuple[str, str]:
         s.close()
 
 
+def connect(args: argparse.Namespace) -> Vehicle:
+    """A connection to the fcu the command line names (--host, --port or --instance, --timeout, --signing-key)."""
+    port = API_PORT + args.instance if args.port is None else args.port
+    return Vehicle(args.host, port, hil.system_id(args.instance), args.timeout, signing_key=signing_key(args))
+
+
 def signing_key(args: argparse.Namespace) -> bytes | None:
     """The 32-byte key of `--signing-key FILE` / `--signing-passphrase TEXT`, None without; UserError if unusable."""
     try:

@@ -21,7 +21,7 @@ from fcu.ground.params import GROUND_PARAMS
 from fcu.params import PARAMS, f32_text
 from gcs import advice, sinks, watch
 from gcs.cli import UserError, about
-from gcs.client import API_PORT, Vehicle, add_signing_flag, quat_ned, result_name, signing_key
+from gcs.client import Vehicle, add_signing_flag, connect, quat_ned, result_name
 from plant.hil import ids as hil
 from plant.hil.codec import Message
 from plant.runtime import args as argtypes
@@ -29,12 +29,6 @@ from plant.runtime import args as argtypes
 #: Every parameter a vehicle serves, by name (the controller's table and the ground link's): units, descriptions.
 BY_NAME = {p.name: p for p in PARAMS + GROUND_PARAMS}
 STREAM_HZ = 20.0                 # `send-attitude --stream`: PX4 wants OFFBOARD setpoints at >= 2 Hz; we send 20
-
-
-def connect(args: argparse.Namespace) -> Vehicle:
-    port = API_PORT + args.instance if args.port is None else args.port
-    return Vehicle(args.host, port, hil.system_id(args.instance), args.timeout,
-                   signing_key=signing_key(args))
 
 
 def _ack(v: Vehicle, what: str, result: int) -> int:

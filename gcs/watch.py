@@ -159,7 +159,7 @@ def watch(v: Vehicle, seconds: float, on_message: Callable[[object], None] | Non
 def run(args: argparse.Namespace) -> int:
     """`gcs watch`."""
     from gcs import viewer
-    from gcs.commands import connect
+    from gcs.client import connect
     from gcs.telemetry import TelemetryLogger
     if args.rerun and not (args.rrd or args.connect or args.web):
         args.viewer = True                   # --rerun alone: the native viewer

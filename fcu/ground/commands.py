@@ -7,11 +7,10 @@ DENIED; a refusal's reason goes to the requester as a STATUSTEXT in the datagram
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import common as mav
 
-from fcu.ground import streams
+from fcu.ground import reports
 from fcu.ground.contract import (
     ACCEPTED,
     DENIED,
@@ -28,10 +27,8 @@ from fcu.ground.contract import (
     int_arg,
     mode_of,
 )
+from fcu.ground.state import VehicleState
 from plant.hil.messages import Message
-
-if TYPE_CHECKING:
-    from fcu.ground.core import Ground
 
 #: (result, reason for COMMAND_ACK.result_param2) or a bare result.
 Result = int | tuple[int, int]
@@ -41,7 +38,7 @@ STATE_CHANGING = frozenset((mav.MAV_CMD_DO_SET_MODE, mav.MAV_CMD_COMPONENT_ARM_D
                             mav.MAV_CMD_DO_GRIPPER, mav.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN))
 
 
-def command(g: Ground, m: Message, now: float, t_us: int) -> list[Out]:
+def command(g: VehicleState, m: Message, now: float, t_us: int) -> list[Out]:
     """COMMAND_LONG and COMMAND_INT: one COMMAND_ACK each, with an honest result."""
     g.counters.commands += 1
     if m.get_type() == "COMMAND_INT":
@@ -53,7 +50,7 @@ def command(g: Ground, m: Message, now: float, t_us: int) -> list[Out]:
     return ack(g, m, cmd, result, extra)
 
 
-def set_mode_message(g: Ground, m: Message, now: float, t_us: int) -> list[Out]:
+def set_mode_message(g: VehicleState, m: Message, now: float, t_us: int) -> list[Out]:
     """SET_MODE (message 11, older tools): as MAV_CMD_DO_SET_MODE, answered by its COMMAND_ACK (as PX4)."""
     g.counters.commands += 1
     main, sub = mode_of(int(m.custom_mode))
@@ -64,7 +61,7 @@ def set_mode_message(g: Ground, m: Message, now: float, t_us: int) -> list[Out]:
     return ack(g, m, cmd, result, extra)
 
 
-def ack(g: Ground, m: Message, cmd: int, result: Result, extra: list[Out]) -> list[Out]:
+def ack(g: VehicleState, m: Message, cmd: int, result: Result, extra: list[Out]) -> list[Out]:
     """The COMMAND_ACK of cmd to m's sender (a refused arming says why in result_param2), then extra."""
     reason = 0
     if isinstance(result, tuple):
@@ -84,7 +81,7 @@ def failure_answer(m: Message) -> list[Out]:
     return []
 
 
-def dispatch(g: Ground, cmd: int, p: list[float], now: float, t_us: int) -> tuple[Result, list[Out]]:
+def dispatch(g: VehicleState, cmd: int, p: list[float], now: float, t_us: int) -> tuple[Result, list[Out]]:
     """The result of one command with params p, and what else to send."""
     if cmd in STATE_CHANGING and g.scenario_running:
         return DENIED, g.refuse("command refused: scenario running", now)
@@ -101,13 +98,13 @@ def dispatch(g: Ground, cmd: int, p: list[float], now: float, t_us: int) -> tupl
     if cmd == mav.MAV_CMD_REQUEST_MESSAGE:
         return request_message(g, p[0], t_us)
     if cmd == mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
-        return ACCEPTED, [Out(streams.autopilot_version(g.sysid))]
+        return ACCEPTED, [Out(reports.autopilot_version(g.sysid))]
     if cmd in (mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAV_CMD_GET_MESSAGE_INTERVAL):
         return message_interval(g, cmd, p, now)
     return UNSUPPORTED, []
 
 
-def set_mode(g: Ground, p: list[float], now: float) -> tuple[Result, list[Out]]:
+def set_mode(g: VehicleState, p: list[float], now: float) -> tuple[Result, list[Out]]:
     """MAV_CMD_DO_SET_MODE [base mode, PX4 main mode, sub mode]: STABILIZED, OFFBOARD (with a fresh setpoint),
     AUTO.LOITER as a level hold."""
     base, main, sub = int_arg(p[0], 0, 255), int_arg(p[1], 0, 255), int_arg(p[2], 0, 255)
@@ -117,13 +114,13 @@ def set_mode(g: Ground, p: list[float], now: float) -> tuple[Result, list[Out]]:
         return UNSUPPORTED, g.refuse("set mode: only custom (PX4-layout) modes", now)
     if main == MAIN_STABILIZED:
         changed = g.main_mode != MAIN_STABILIZED
-        g.main_mode, g.sub_mode = MAIN_STABILIZED, 0
+        g.set_mode(MAIN_STABILIZED, 0)
         return ACCEPTED, g.statustext("mode: STABILIZED", now=now) if changed else []
     if main == MAIN_OFFBOARD:
         if not g.setpoint_fresh(now):
             return DENIED, g.refuse("OFFBOARD refused: no attitude setpoint yet", now)
         changed = g.main_mode != MAIN_OFFBOARD
-        g.main_mode, g.sub_mode = MAIN_OFFBOARD, 0
+        g.set_mode(MAIN_OFFBOARD, 0)
         return ACCEPTED, g.statustext("mode: OFFBOARD", now=now) if changed else []
     if main == MAIN_AUTO and sub == SUB_LOITER:
         g.level_hold()
@@ -131,7 +128,7 @@ def set_mode(g: Ground, p: list[float], now: float) -> tuple[Result, list[Out]]:
     return UNSUPPORTED, g.refuse(f"mode {main}.{sub} is not supported (6, 7)", now)
 
 
-def arm_disarm(g: Ground, p: list[float], now: float) -> tuple[Result, list[Out]]:
+def arm_disarm(g: VehicleState, p: list[float], now: float) -> tuple[Result, list[Out]]:
     """MAV_CMD_COMPONENT_ARM_DISARM: arming passes the pre-arm checks; a disarm in flight needs PX4's force."""
     arm, force = p[0], p[1] == FORCE_DISARM
     if arm == 1.0:
@@ -141,19 +138,18 @@ def arm_disarm(g: Ground, p: list[float], now: float) -> tuple[Result, list[Out]
         if why is not None:
             g.counters.refused_arming += 1
             return (DENIED, why[0]), g.refuse(why[1], now, mav.MAV_SEVERITY_CRITICAL)
-        g.armed = True
-        g.terminated = False
+        g.arm()
         return ACCEPTED, g.statustext("armed", now=now)
     if arm == 0.0:
         if g.in_flight and g.armed and not force:
             return DENIED, g.refuse("disarm refused: in flight (force: 21196)", now)
         changed = g.armed
-        g.armed = False
+        g.disarm()
         return ACCEPTED, g.statustext("disarmed" + (" (forced)" if force else ""), now=now) if changed else []
     return DENIED, g.refuse(f"arm/disarm: param1 {arm} is not 0 or 1", now)
 
 
-def set_actuator(g: Ground, p: list[float], now: float) -> tuple[Result, list[Out]]:
+def set_actuator(g: VehicleState, p: list[float], now: float) -> tuple[Result, list[Out]]:
     """MAV_CMD_DO_SET_ACTUATOR: joint targets q_i = param_i * pi (NaN keeps a joint's), actuator set 0 only."""
     if int_arg(p[6], 0, 0) is None:
         return DENIED, g.refuse(f"set actuator: no actuator set {p[6]:g} (only 0)", now)
@@ -171,22 +167,22 @@ def set_actuator(g: Ground, p: list[float], now: float) -> tuple[Result, list[Ou
             return DENIED, g.refuse(f"joint {i + 1} target {math.degrees(qi):.1f} deg beyond "
                                     f"+-{math.degrees(lim):.0f} deg", now)
         q[i] = qi
-    g.q_joint = q
+    g.set_joint_targets(q)
     return ACCEPTED, []
 
 
-def gripper(g: Ground, p: list[float], now: float) -> tuple[Result, list[Out]]:
+def gripper(g: VehicleState, p: list[float], now: float) -> tuple[Result, list[Out]]:
     """MAV_CMD_DO_GRIPPER [instance 0 or 1, action 0 release / 1 grab]: forwarded to the plant (controls[6])."""
     if int_arg(p[0], 0, 1) is None:
         return DENIED, g.refuse(f"gripper {p[0]:g} does not exist (0 or 1)", now)
     action = int_arg(p[1], 0, 1)
     if action is None:
         return DENIED, g.refuse(f"gripper action {p[1]:g} is not 0 or 1", now)
-    g.gripper = action == 1
+    g.set_gripper(action == 1)
     return ACCEPTED, g.statustext("gripper: grab" if g.gripper else "gripper: release", now=now)
 
 
-def reboot(g: Ground, p: list[float], now: float) -> tuple[Result, list[Out]]:
+def reboot(g: VehicleState, p: list[float], now: float) -> tuple[Result, list[Out]]:
     """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN [autopilot 1 = reboot, companion, ..., param6 force]: a vehicle reset.
 
     The fcu returns to its start state and asks the plant over the HIL link to return to its own (the shell does
@@ -204,28 +200,28 @@ def reboot(g: Ground, p: list[float], now: float) -> tuple[Result, list[Out]]:
         return DENIED, g.refuse("reset refused: armed (force: 21196)", now)
     if not g.hil_up:
         return DENIED, g.refuse("reset refused: no plant (HIL link down)", now)
-    g.reset_pending = True
+    g.request_reset()
     return ACCEPTED, []
 
 
-def request_message(g: Ground, mid_f: float, t_us: int) -> tuple[Result, list[Out]]:
+def request_message(g: VehicleState, mid_f: float, t_us: int) -> tuple[Result, list[Out]]:
     """MAV_CMD_REQUEST_MESSAGE: AUTOPILOT_VERSION, HOME_POSITION, HEARTBEAT and every stream's message."""
     mid = int_arg(mid_f, 0, MSG_ID_MAX)
     if mid is None:
         return DENIED, []
     if mid == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-        return ACCEPTED, [Out(g.autopilot_version())]
+        return ACCEPTED, [Out(reports.autopilot_version(g.sysid))]
     if mid == mav.MAVLINK_MSG_ID_HOME_POSITION:
-        return ACCEPTED, [Out(streams.home_position(t_us))]
+        return ACCEPTED, [Out(reports.home_position(t_us))]
     if mid == mav.MAVLINK_MSG_ID_HEARTBEAT:
-        return ACCEPTED, [Out(g.heartbeat())]
+        return ACCEPTED, [Out(reports.heartbeat(g))]
     last = g.scheduler.last
     if mid in g.scheduler.rates and last is not None:
-        return ACCEPTED, [Out(m) for m in streams.message(mid, last, g)]
+        return ACCEPTED, [Out(m) for m in reports.message(mid, last, g)]
     return UNSUPPORTED, []
 
 
-def message_interval(g: Ground, cmd: int, p: list[float], now: float) -> tuple[Result, list[Out]]:
+def message_interval(g: VehicleState, cmd: int, p: list[float], now: float) -> tuple[Result, list[Out]]:
     """MAV_CMD_SET_MESSAGE_INTERVAL [id, interval µs] and MAV_CMD_GET_MESSAGE_INTERVAL [id] (MESSAGE_INTERVAL)."""
     mid = int_arg(p[0], 0, MSG_ID_MAX)
     if mid is None:

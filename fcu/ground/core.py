@@ -2,91 +2,44 @@
 
 `Ground.handle(msg, now, t_us)` takes one decoded MAVLink message from a ground tool and returns the messages to
 send back (`Out`); `tick(now)` runs the wall-clock failsafes; `streams(tel)` returns the telemetry due at the
-step's simulated time; `target()` is what the control core is asked to track. The commands are in
-`fcu.ground.commands`, the streams in `fcu.ground.streams`, FTP in `fcu.ground.ftp`, the served parameters in
-`fcu.ground.params`; frame conversions are the HIL contract's (`plant.hil.contract`).
+step's simulated time; `target()` is what the control core is asked to track. The state and its changes are
+`fcu.ground.state`'s, the commands `fcu.ground.commands`', the streams' timing `fcu.ground.streams`', the messages
+they carry `fcu.ground.reports`', FTP `fcu.ground.ftp`'s, the served parameters `fcu.ground.params`'; frame
+conversions are the HIL contract's (`plant.hil.contract`).
 """
 
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from fcu.ground import commands, ftp, streams
+from fcu.ground import commands, ftp, reports
 from fcu.ground.contract import (
     MAIN_OFFBOARD,
-    MAIN_STABILIZED,
     MASK_IGNORE_ATTITUDE,
     MASK_IGNORE_RATES,
     MASK_IGNORE_THRUST,
-    PREARM_NO_ATTITUDE,
-    PREARM_NO_PLANT,
-    PREARM_TILT,
     QUAT_UNIT_TOL,
-    STATUSTEXT_REPEAT_S,
     Out,
-    custom_mode,
     text_of,
-    tilt_of,
 )
-from fcu.ground.params import ParamStore
-from fcu.ground.streams import StreamScheduler, Telemetry
+from fcu.ground.state import VehicleState
+from fcu.ground.streams import Telemetry
 from fcu.target import Target
-from plant.frames import euler_from_quat, quat_from_euler
+from plant.frames import euler_from_quat
 from plant.hil import contract as hil
 from plant.hil.messages import Message
 
 
 @dataclass
-class Counters:
-    """Refusals and other events the ground side counts."""
+class Ground(VehicleState):
+    """The ground-station side of the vehicle: routes and answers the messages, runs the failsafes and the streams
+    (the state it changes, and how, is `VehicleState`'s)."""
 
-    commands: int = 0
-    refused_commands: int = 0
-    refused_targets: int = 0
-    refused_params: int = 0
-    unknown_params: int = 0
-    other_system: int = 0
-    other_component: int = 0         # addressed to another component of this system: ignored, as PX4 routes
-    setpoints: int = 0
-    failsafes: int = 0
-    ignored: int = 0                 # well-formed messages of a type the vehicle does not handle
-    errors: int = 0                  # messages whose handling or answer raised (counted by the shell; should stay 0)
-    refused_arming: int = 0          # pre-arm checks that failed
-
-
-@dataclass
-class Ground:
-    """The ground-station side of the vehicle: state machine for modes, targets, commands, params, streams."""
-
-    sysid: int = 1
-    n_links: int = 2
-    armed: bool = True
-    main_mode: int = MAIN_STABILIZED
-    sub_mode: int = 0
-    scenario_running: bool = False
-    params: ParamStore = field(default_factory=ParamStore)
-    counters: Counters = field(default_factory=Counters)
-    q_target_ned: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
-    thrust: float | None = None
-    q_joint: np.ndarray = field(default_factory=lambda: np.zeros(2))
-    gripper: bool = False
-    last_setpoint: float = -math.inf       # wall time of the last accepted SET_ATTITUDE_TARGET
-    in_flight: bool = True
-    hil_lost: bool = False                 # the plant is silent (stall): heartbeat system_status CRITICAL
-    hil_up: bool = False                   # paired with a plant that is not stalled (a pre-arm check)
-    terminated: bool = False               # the safety envelope cut the motors: FLIGHT_TERMINATION until re-armed
-    start_armed: bool = True               # armed at start-up (hovering) or not (on the ground): a reset's state
-    reset_pending: bool = False            # MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN accepted: the shell resets next step
-    bad_packets: int = 0                   # frames the links could not parse (the shell's count; SYS_STATUS)
-    scheduler: StreamScheduler = field(default_factory=StreamScheduler)
-    _said: dict[str, float] = field(default_factory=dict)
-    events: list[str] = field(default_factory=list)     # texts for the shell's console log
     _target_key: tuple | None = None                    # what `target()` last built its Target from
     _target: Target | None = None
 
@@ -102,39 +55,14 @@ class Ground:
             self._target_key = key
         return self._target
 
-    def custom_mode(self) -> int:
-        return custom_mode(self.main_mode, self.sub_mode)
-
     def heartbeat(self) -> mav.MAVLink_message:
-        """HEARTBEAT: quadrotor, autopilot GENERIC, PX4-layout custom_mode."""
-        base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mav.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
-        status = (mav.MAV_STATE_FLIGHT_TERMINATION if self.terminated else mav.MAV_STATE_CRITICAL if self.hil_lost
-                  else mav.MAV_STATE_ACTIVE if self.armed else mav.MAV_STATE_STANDBY)
-        return mav.MAVLink_heartbeat_message(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_GENERIC, base,
-                                             self.custom_mode(), status, 3)
+        return reports.heartbeat(self)
 
     def autopilot_version(self) -> mav.MAVLink_message:
-        return streams.autopilot_version(self.sysid)
+        return reports.autopilot_version(self.sysid)
 
     def sys_status(self, tel: Telemetry) -> mav.MAVLink_message:
-        return streams.sys_status(self, tel)
-
-    def statustext(self, text: str, severity: int = mav.MAV_SEVERITY_INFO, now: float | None = None) -> list[Out]:
-        """A STATUSTEXT to every link (a repeated text at most once per STATUSTEXT_REPEAT_S)."""
-        now = time.monotonic() if now is None else now
-        if now - self._said.get(text, -math.inf) < STATUSTEXT_REPEAT_S:
-            return []
-        self._said[text] = now
-        self.events.append(text)
-        return [Out(mav.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0), "all")]
-
-    def refuse(self, text: str, now: float, severity: int = mav.MAV_SEVERITY_WARNING) -> list[Out]:
-        """Why a request was refused: a STATUSTEXT to the requester, every time, in the datagram of its answer (it
-        is part of the answer, as the COMMAND_ACK is); the console is told at most once per STATUSTEXT_REPEAT_S."""
-        if now - self._said.get(text, -math.inf) >= STATUSTEXT_REPEAT_S:
-            self._said[text] = now
-            self.events.append(text)
-        return [Out(mav.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0), "reply")]
+        return reports.sys_status(self, tel)
 
     def _drop(self, text: str, now: float) -> list[Out]:
         """Why a message without an answer (SET_ATTITUDE_TARGET) was dropped: said at most once per
@@ -188,41 +116,9 @@ class Ground:
         if not ignore_thr and not (0.0 <= thrust <= 1.0):
             self.counters.refused_targets += 1
             return self._drop(f"attitude target refused: thrust {thrust:.4g} not in [0,1]", now)
-        if not ignore_att:
-            self.q_target_ned = q / np.linalg.norm(q)
-        self.thrust = None if ignore_thr else thrust
-        self.last_setpoint = now
+        self.set_attitude_target(None if ignore_att else q / np.linalg.norm(q), None if ignore_thr else thrust, now)
         self.counters.setpoints += 1
         return []
-
-    def setpoint_fresh(self, now: float) -> bool:
-        return now - self.last_setpoint <= self.params.values["COM_OF_LOSS_T"]
-
-    def level_hold(self) -> None:
-        """STABILIZED, level attitude at the present yaw target, altitude hold.
-
-        (The 3-2-1 Euler <-> quaternion formulas are the same in any frame pair, so they apply to NED/FRD too.)
-        """
-        yaw = euler_from_quat(self.q_target_ned)[2]
-        self.q_target_ned = quat_from_euler(0.0, 0.0, float(yaw))
-        self.thrust = None
-        self.main_mode, self.sub_mode = MAIN_STABILIZED, 0
-
-    def prearm_failure(self) -> tuple[int, str] | None:
-        """Why the vehicle may not arm now (PREARM_* code, the STATUSTEXT), or None: a plant paired and heard and,
-        with the safety envelope on, the vehicle upright (tilt within SAF_PREARM_TILT)."""
-        if not self.hil_up or self.hil_lost:
-            return PREARM_NO_PLANT, "Arming denied: no plant (HIL link down)"
-        if self.params.values["SAF_EN"] < 0.5:
-            return None
-        tel = self.scheduler.last
-        if tel is None:
-            return PREARM_NO_ATTITUDE, "Arming denied: no attitude yet"
-        tilt = math.degrees(tilt_of(tel.quat))
-        limit = self.params.values["SAF_PREARM_TILT"]
-        if tilt > limit:
-            return PREARM_TILT, f"Arming denied: tilt {tilt:.0f} deg > {limit:.0f} deg"
-        return None
 
     # -- parameters --
 
@@ -305,25 +201,13 @@ class Ground:
         """Stream rates (Hz of simulated time) by message id."""
         return self.scheduler.rates
 
-    def reset_to_start(self) -> None:
-        """The ground side of a vehicle reset: modes, targets, arm state as at start-up (parameters stay)."""
-        self.armed = self.start_armed
-        self.main_mode, self.sub_mode = MAIN_STABILIZED, 0
-        self.q_target_ned = np.array([1.0, 0.0, 0.0, 0.0])
-        self.thrust = None
-        self.q_joint = np.zeros(2)
-        self.gripper = False
-        self.last_setpoint = -math.inf
-        self.terminated = False
-        self.reset_pending = False
-
     def restart_streams(self) -> None:
         """Streams due again from the next step (a new plant started its simulated time again at 0)."""
         self.scheduler.restart()
 
     def streams(self, tel: Telemetry) -> list[mav.MAVLink_message]:
         """The stream messages due at tel.time_us (each stream at its rate, on simulated time)."""
-        return self.scheduler.due(tel, self)
+        return [m for mid in self.scheduler.due(tel) for m in reports.message(mid, tel, self)]
 
 
 _HANDLERS: dict[str, Callable[[Ground, object, float, int], list[Out]]] = {

@@ -357,8 +357,7 @@ class FcuProcess:
         else:
             text = (f"Crash: tilt error {math.degrees(diag.tilt_error):.0f}>{v['SAF_CRASH_ERR']:.0f} deg "
                     f"{v['SAF_CRASH_T']:g} s, motors cut")
-        g.armed = False
-        g.terminated = True
+        g.terminate()
         self._announce(text, mavlink2.MAV_SEVERITY_CRITICAL, time.monotonic())
         self.log(f"t={t_us * 1e-6:.3f} s: {text} (CRITICAL)")
 
