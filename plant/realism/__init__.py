@@ -17,5 +17,5 @@ p)); the plant's `plant.process.lockstep` (`measure_kernel`, `lockstep_kernel`, 
   f0 += drag.drag_wrench(p[OFF_DRAG:OFF_DRAG + DRAG_SIZE], v_B, w_B, omega) ([M; F], body), and the mixer is
   faults.mixer_eta(rotor, omega, eta) (eta = 1: plant.kernels.mixer's numbers to the bit).
 - numba re-checks only a cached function's own file, and these kernels inline rng.py and each other: every
-  plant/realism/*.py is in `plant.runtime.cache.KERNEL_SOURCES`.
+  plant/realism/*.py is among `plant.runtime.cache.kernel_sources()`.
 """

@@ -8,20 +8,60 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 from pathlib import Path
 
 _ROOT = Path(__file__).resolve().parents[2]
+_PACKAGES = ("plant", "fcu", "gcs")
 
-#: Every source whose code or constants end up inside a compiled kernel (numba re-checks only the file a cached
-#: function is defined in, so these are hashed together: an edit to any of them starts a fresh cache).
-#: tests/plant/runtime/test_cache.py checks that every module defining an njit function or a layout is listed
-#: (fcu/params.py: the gain vector's order is the table's).
-KERNEL_SOURCES: tuple[str, ...] = (
-    "plant/layout.py", "plant/state.py", "plant/frames.py", "plant/kernels.py", "plant/hil/contract.py",
-    "plant/process/lockstep.py", "plant/realism/rng.py", "plant/realism/noise.py", "plant/realism/wind.py",
-    "plant/realism/drag.py", "plant/realism/faults.py", "plant/realism/config.py", "fcu/params.py", "fcu/layouts.py",
-    "fcu/kernels.py", "fcu/robust.py", "gcs/flight.py",
-)
+#: What makes a module a kernel source: it defines a compiled function or a vector layout the kernels inline (plain
+#: substrings: a regular expression over every source costs ~10x more at every start).
+_KERNEL_MARKS = (b"\n@njit", b".enum(", b"IntEnum(")
+_THIS = Path("plant", "runtime", "cache.py")        # names the marks, defines no kernel
+#: A module-level import of one of the packages: `import a.b`, `from a.b import c, d` or `from a.b import (...)`.
+_IMPORT = re.compile(r"^(?:import\s+((?:plant|fcu|gcs)(?:\.\w+)*)"
+                     r"|from\s+((?:plant|fcu|gcs)(?:\.\w+)*)\s+import\s+(\([^)]*\)|[^\n]*))", re.M)
+
+
+def _module_files(root: Path) -> dict[str, Path]:
+    """Every module of the three packages under root, by dotted name."""
+    out = {}
+    for pkg in _PACKAGES:
+        for p in sorted((root / pkg).rglob("*.py")):
+            rel = p.relative_to(root).with_suffix("").parts
+            out[".".join(rel[:-1] if rel[-1] == "__init__" else rel)] = p
+    return out
+
+
+def _imported(text: bytes, known: dict[str, Path]) -> set[str]:
+    """The modules of `known` a source imports at module level (`from a import b`: a.b when it is a module)."""
+    found = set()
+    for plain, base, names in _IMPORT.findall(text.decode()):
+        if plain:
+            found.add(plain)
+            continue
+        for name in names.strip("()").replace("\n", " ").split(","):
+            sub = f"{base}.{name.split()[0]}" if name.split() else base
+            found.add(sub if sub in known else base)
+    return found & known.keys()
+
+
+def kernel_sources(root: Path = _ROOT) -> tuple[str, ...]:
+    """Every source whose code or constants can end up inside a compiled kernel, found in the tree (not listed):
+    the modules that define an njit function or a layout, and every module of the packages they import at module
+    level, directly or not (numba re-checks only the file a cached function is defined in, so these are hashed
+    together: an edit to any of them starts a fresh cache). Paths relative to root, sorted."""
+    known = _module_files(root)
+    texts = {m: p.read_bytes() for m, p in known.items()}
+    todo = [m for m, t in texts.items() if any(k in t for k in _KERNEL_MARKS) and known[m] != root / _THIS]
+    seen = set(todo)
+    while todo:
+        for dep in _imported(texts[todo.pop()], known):
+            if dep not in seen:
+                seen.add(dep)
+                todo.append(dep)
+    return tuple(sorted(str(known[m].relative_to(root)) for m in seen))
+
 
 #: rerun logs a warning for every footerless part file we write on purpose (gcs merges them), and an error per
 #: flush and per retry while a live viewer is unreachable, which `plant.runtime.recording.Stream` reports itself
@@ -29,10 +69,11 @@ KERNEL_SOURCES: tuple[str, ...] = (
 RUST_LOG_DEFAULT = "warn,re_log_encoding::rrd::file_sink=error,re_grpc_client=off,re_sdk::recording_stream=off"
 
 
-def numba_cache_dir(sources: tuple[str, ...] = KERNEL_SOURCES) -> str:
-    """numba's cache directory for this version of the kernels' sources: ~/.cache/quadarm/numba-<hash of them>."""
+def numba_cache_dir(sources: tuple[str, ...] | None = None) -> str:
+    """numba's cache directory for this version of the kernels' sources (`kernel_sources()` unless given, paths
+    relative to the repository or absolute): ~/.cache/quadarm/numba-<hash of them>."""
     h = hashlib.sha256()
-    for rel in sources:
+    for rel in kernel_sources() if sources is None else sources:
         path = _ROOT / rel
         try:
             h.update(path.read_bytes())
