@@ -8,7 +8,7 @@ import json
 import sys
 from pathlib import Path
 
-import pytest
+import importgraph
 
 ROOT = Path(__file__).resolve().parents[1]
 FORBIDDEN = {"plant": {"fcu", "gcs"}, "fcu": {"gcs"}}
@@ -21,7 +21,7 @@ SHELLS = {"plant.process.cli": {"plant.process.__main__"}, "fcu.process.cli": {"
 
 
 def _imports(path: Path) -> set[str]:
-    """Every module a file imports (absolute names; `from a import b` gives a and a.b)."""
+    """Every module a file imports, anywhere in it (absolute names; `from a import b` gives a and a.b)."""
     tree = ast.parse(path.read_text(), filename=str(path))
     names: set[str] = set()
     for node in ast.walk(tree):
@@ -34,22 +34,52 @@ def _imports(path: Path) -> set[str]:
 
 
 def _module(path: Path) -> str:
-    rel = path.relative_to(ROOT).with_suffix("")
-    return ".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)
+    return importgraph.module_name(path)
 
 
 def _sources() -> list[Path]:
-    return sorted(p for pkg in ("plant", "fcu", "gcs") for p in (ROOT / pkg).rglob("*.py"))
+    return sorted(importgraph.sources().values())
 
 
-@pytest.mark.parametrize("package", sorted(FORBIDDEN))
-def test_lower_layers_never_import_upper_ones(package: str) -> None:
+def _layer_violations() -> dict[str, list[str]]:
+    """module -> the upper-layer modules it depends on: imported anywhere in it (relative imports resolved, those
+    inside functions too) or named in a string (a dynamic import, a source path to read)."""
+    mods = importgraph.sources()
+    known = set(mods)
     offenders = {}
-    for path in sorted((ROOT / package).rglob("*.py")):
-        bad = {n.split(".")[0] for n in _imports(path)} & FORBIDDEN[package]
+    for name, path in mods.items():
+        deps = importgraph.imports(name, path, known) | importgraph.named_in_strings(path, known)
+        bad = sorted(d for d in deps if d.split(".")[0] in FORBIDDEN.get(name.split(".")[0], ()))
         if bad:
-            offenders[str(path.relative_to(ROOT))] = sorted(bad)
-    assert not offenders, f"layer violations: {offenders}"
+            offenders[name] = bad
+    return offenders
+
+
+def test_every_module_is_checked() -> None:
+    # the layer check walks every source file of the three packages, not a list
+    on_disk = {p for pkg in ("plant", "fcu", "gcs") for p in (ROOT / pkg).rglob("*.py")}
+    assert set(importgraph.sources().values()) == on_disk
+    assert {"plant.kernels", "plant.runtime.cache", "fcu.ground.core", "gcs.sim"} <= set(importgraph.sources())
+
+
+def test_lower_layers_never_import_upper_ones() -> None:
+    assert not _layer_violations(), f"layer violations: {_layer_violations()}"
+
+
+def test_the_layer_check_sees_function_level_relative_and_string_dependencies(tmp_path, monkeypatch) -> None:
+    # GIVEN a plant that reaches up to fcu three hidden ways, and an fcu that imports gcs at its top
+    for pkg in ("plant", "fcu", "gcs"):
+        (tmp_path / pkg).mkdir()
+        (tmp_path / pkg / "__init__.py").write_text("")
+    (tmp_path / "fcu" / "law.py").write_text("")
+    (tmp_path / "gcs" / "tool.py").write_text("")
+    (tmp_path / "plant" / "a.py").write_text("def f():\n    from fcu import law\n")     # inside a function
+    (tmp_path / "plant" / "b.py").write_text('"""doc: fcu.law"""\nSOURCES = ("fcu/law.py",)\n')  # a path
+    (tmp_path / "plant" / "c.py").write_text("import plant.a\n")                        # clean
+    (tmp_path / "fcu" / "d.py").write_text("from gcs.tool import x\n")
+    monkeypatch.setattr(importgraph, "ROOT", tmp_path)
+    # THEN each upward dependency is found, and nothing else (a docstring naming a module is no dependency)
+    assert _layer_violations() == {"plant.a": ["fcu.law"], "plant.b": ["fcu.law"], "fcu.d": ["gcs.tool"]}
 
 
 def test_the_physics_core_imports_only_the_core() -> None:
