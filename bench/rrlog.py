@@ -23,11 +23,11 @@ from plant.runtime import cache  # noqa: E402
 
 cache.setup()                     # before numba is imported: the kernels' on-disk cache of these sources
 
-from fcu.process.record import ControlLogger  # noqa: E402
+from fcu.record import ControlLogger  # noqa: E402
 from plant.dynamics import DT_US  # noqa: E402
 from plant.model import default_model  # noqa: E402
-from plant.process.record import TruthLogger  # noqa: E402
 from plant.runtime import recording as rrlog  # noqa: E402
+from plant.sim.record import TruthLogger  # noqa: E402
 from plant.state import Layout, initial_state  # noqa: E402
 
 BUDGET_US = DT_US

@@ -4,5 +4,6 @@
 |---|---|
 | `params`, `layouts`, `target`, `kernels`, `controller`, `scenarios` | the control core: pure, compiled |
 | `ground` | the vehicle's ground-station contract (modes, commands, parameters, streams, signing); no I/O |
-| `process` | the `fcu` process shell, its ground links, its recording and MAVLink log |
+| `record` | the fcu's recording: what the controller computes, at full rate (the shell and gcs write it) |
+| `process` | the `fcu` process shell, its ground links and MAVLink log |
 """

@@ -26,8 +26,8 @@ from gcs.sitl import CTRL_C_GRACE_S, Pair, add_pair_flags, ensure_free, shielded
 from plant import scenario_file as sf
 from plant.frames import euler_rows
 from plant.params import VALUES
-from plant.process.trajectory import read_trajectory
 from plant.runtime import args as argtypes
+from plant.sim.trajectory import read_trajectory
 from plant.state import Layout
 
 if TYPE_CHECKING:

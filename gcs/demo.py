@@ -248,7 +248,7 @@ def _plant_report(traj: Path, summary: Path, segs: list[dict]) -> str | None:
     """Score the segments against the plant's truth (its trajectory file), and one line on the plant's realism."""
     import json
 
-    from plant.process.trajectory import read_trajectory
+    from plant.sim.trajectory import read_trajectory
     from plant.state import Layout
     if traj.exists():
         tr = read_trajectory(traj)

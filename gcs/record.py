@@ -7,13 +7,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fcu.process.record import ControlLogger
+from fcu.record import ControlLogger
 from plant import scenarios as pscen
 from plant.hil import contract as hil
 from plant.model import Model
-from plant.process.record import TruthLogger
 from plant.runtime import recording as rrlog
 from plant.runtime.recording import CMD, EULER_AXES, Recorder, Series, euler_path, send_series
+from plant.sim.record import TruthLogger
 
 if TYPE_CHECKING:
     from gcs.sim import RunResult

@@ -5,7 +5,7 @@ true state x -> the plant's measurement (`plant.hil.contract.measure_into`, with
 they are on) -> `fcu.kernels.wire_kernel` (the measurement's core vector, the control step, the controls'
 encoding: the one compiled call the fcu process makes) -> decode -> one RK4 plant step with the commands held.
 With the plant's realism off (every scripted flight) the whole flight is one compiled call (`gcs.flight`); with
-it on, the plant process's own core steps it (`plant.process.lockstep.PlantCore`: wind, rotor faults, noise from
+it on, the plant process's own core steps it (`plant.sim.lockstep.PlantCore`: wind, rotor faults, noise from
 the seed). The score sample (Euler error against the raw command) is taken from the true state at the start of
 the step. So a trajectory recorded by the plant process over the wire must match `run(...).x` step for step, bit
 for bit, with realism off or on (from the same seed).
@@ -36,8 +36,8 @@ from plant.frames import euler_from_quat
 from plant.hil import contract as hil
 from plant.model import Model
 from plant.params import VALUES
-from plant.process.lockstep import PlantCore
 from plant.realism.config import Realism
+from plant.sim.lockstep import PlantCore
 from plant.state import Layout
 
 #: What `run` flies: a shipped scenario's name or a scenario file's path (its nominal flight, or sample k), a

@@ -7,7 +7,7 @@ import sys
 import time
 
 #: Modules with a `warm()` function; each compiles its own kernels. Listed here so one command warms all.
-WARMABLE = ("plant.process.lockstep", "fcu.controller", "gcs.flight")
+WARMABLE = ("plant.sim.lockstep", "fcu.controller", "gcs.flight")
 
 
 def main() -> int:

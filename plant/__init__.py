@@ -2,10 +2,11 @@
 
 | part | what it holds |
 |---|---|
-| `params`, `model`, `layout`, `state`, `frames`, `kernels`, `dynamics`, `payload`, `scenarios`, `trajectory` | the physics core: pure; no transport, recording or environment side effects |
+| `params`, `model`, `layout`, `state`, `frames`, `kernels`, `dynamics`, `payload`, `scenarios` | the physics core: pure; no transport, recording or environment side effects |
 | `hil` | the HIL contract between plant and fcu: ids, ports, units, rounding, frames, messages, codec |
 | `runtime` | what both process shells use: UDP link, peer watchdog, stop and pacing, kernel cache, recording |
-| `process` | the `plant` process shell, its lockstep core and its recording |
+| `sim` | the lockstep step without I/O (`PlantCore`), the trajectory file, the plant's recording: the shell and gcs use them |
+| `process` | the `plant` process shell |
 """  # noqa: E501
 
 __version__ = "0.1.0"

@@ -118,6 +118,15 @@ def test_no_shell_imports_another() -> None:
     assert not offenders, f"a shell imported elsewhere: {offenders}"
 
 
+def test_only_a_shell_imports_its_own_package() -> None:
+    # library code lives outside the process packages: what gcs or the other package uses is never in one
+    g = importgraph.graph()
+    shells = ("plant.process", "fcu.process")
+    offenders = {m: sorted(d for d in deps if d.startswith(shells) and not m.startswith(".".join(d.split(".")[:2])))
+                 for m, deps in g.items()}
+    assert not {m: d for m, d in offenders.items() if d}, offenders
+
+
 def test_the_ground_contract_does_not_need_the_compiled_controller() -> None:
     # a ground client (gcs) needs the contract and the parameter table, not the flight controller's kernels
     offenders = {str(p.relative_to(ROOT)): sorted(n for n in _imports(p) if n.startswith(("fcu.kernels",

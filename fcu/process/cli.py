@@ -21,8 +21,8 @@ from fcu.ground.core import Ground
 from fcu.ground.streams import Telemetry
 from fcu.params import gains_from_params
 from fcu.process.ground_side import GroundSide
-from fcu.process.record import ControlLogger
 from fcu.process.tlog import TlogWriter
+from fcu.record import ControlLogger
 from plant.hil import contract as hil
 from plant.hil import messages as hilmsg
 from plant.hil.contract import M

@@ -1,1 +1,1 @@
-"""The `plant` process: the lockstep shell (`cli`), its I/O-free step (`lockstep`) and its recording (`record`)."""
+"""The `plant` process: the lockstep shell (`cli`); its I/O-free step, trajectory file and recording: `plant.sim`."""

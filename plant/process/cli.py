@@ -17,9 +17,6 @@ from plant import dynamics, scenarios
 from plant.hil import contract as hil
 from plant.hil import messages as hilmsg
 from plant.payload import UNCERTAINTIES, Payload, PayloadSchedule
-from plant.process import lockstep
-from plant.process.lockstep import ST_SPEED_MAX, PlantCore
-from plant.process.record import TruthLogger
 from plant.realism import faults as rfaults
 from plant.realism import wind as rwind
 from plant.realism.config import DT_US as REALISM_DT_US
@@ -28,6 +25,9 @@ from plant.runtime import args as argtypes
 from plant.runtime import recording
 from plant.runtime.link import Address, Link, PortInUse
 from plant.runtime.pacing import SPIN_S, Stop
+from plant.sim import lockstep
+from plant.sim.lockstep import ST_SPEED_MAX, PlantCore
+from plant.sim.record import TruthLogger
 
 WARM_STEPS = 400                # steps/s "steady" is counted after these (the fcu compiles on its first steps)
 
@@ -232,7 +232,7 @@ class PlantProcess:
         self.stalled = False
         self.writer = None
         if args.trajectory:
-            from plant.process.trajectory import TrajectoryWriter
+            from plant.sim.trajectory import TrajectoryWriter
             self.writer = TrajectoryWriter(args.trajectory, model.n_links)
         self.stop = Stop()
         self.t_warm: float | None = None

@@ -5,7 +5,7 @@ MAVLink path and the in-process path draw the same numbers to the bit. `plant.re
 parameter dataclass (`Realism`), its packing to the float64 vector the kernels read, and the combined state.
 
 Where each part enters the plant step (k = t_us // 2500, p = config.pack(realism), s = config.initial_state(seed,
-p)); the plant's `plant.process.lockstep` (`measure_kernel`, `lockstep_kernel`, `PlantCore`) and
+p)); the plant's `plant.sim.lockstep` (`measure_kernel`, `lockstep_kernel`, `PlantCore`) and
 `plant.kernels.deriv_kernel` do this, for the plant process and the in-process path (`gcs.sim`) alike:
 - measure x(t_k): `config.sensor_errors(p, seed, s, t_k, s, e)`, then gyro (and the reported rates) += e[0:3]
   and the accelerometer += e[3:6] (body FLU, before `plant.hil`'s FRD conversion), attitude

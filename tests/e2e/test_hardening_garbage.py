@@ -10,7 +10,7 @@ from garbage import corpus, expected_counts
 from watch import fly_until, summary
 
 from gcs import sim
-from plant.process.trajectory import read_trajectory
+from plant.sim.trajectory import read_trajectory
 
 N = 10_000                    # datagrams to each of the three ports
 DURATION_S = 6.0              # simulated; flown at --speed 1 so the garbage lands mid-flight

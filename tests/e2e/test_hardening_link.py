@@ -10,7 +10,7 @@ from udp_relay import Impairment, UdpRelay
 from watch import fly_until, statustext, summary, wait_line, wait_msg
 
 from gcs import sim
-from plant.process.trajectory import read_trajectory
+from plant.sim.trajectory import read_trajectory
 
 CASE, CONTROLLER = "5", "adaptive"
 DETECT_S = 1.0                # both sides must say "stalled" within this of the outage (stall timeout 0.5 s)

@@ -11,14 +11,14 @@ import numpy as np
 from rrdread import read_rows, scalars
 from tlogread import read_tlog
 
-from fcu.process.record import control_series
+from fcu.record import control_series
 from plant.dynamics import DT_US
 from plant.frames import euler_rows
 from plant.hil import contract as hil
 from plant.model import default_model
-from plant.process.record import truth_series
-from plant.process.trajectory import header_rows, read_trajectory
 from plant.runtime import recording as rrlog
+from plant.sim.record import truth_series
+from plant.sim.trajectory import header_rows, read_trajectory
 from plant.state import Layout
 
 BIN = Path(sys.executable).parent

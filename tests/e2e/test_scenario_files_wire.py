@@ -13,7 +13,7 @@ from pymavlink.dialects.v20 import common as mav
 from gcs import sim
 from gcs.client import Vehicle
 from plant import scenario_file as sf
-from plant.process.trajectory import read_trajectory
+from plant.sim.trajectory import read_trajectory
 
 GCS = str(Path(sys.executable).parent / "gcs")
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from gcs import sim
-from plant.process.trajectory import read_trajectory
+from plant.sim.trajectory import read_trajectory
 
 GCS = str(Path(sys.executable).parent / "gcs")
 

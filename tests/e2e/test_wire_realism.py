@@ -8,7 +8,7 @@ import numpy as np
 
 from gcs import sim
 from plant.process.cli import build_parser, realism_from_args
-from plant.process.trajectory import read_trajectory
+from plant.sim.trajectory import read_trajectory
 
 DURATION_S = 8.0
 SEED = 7

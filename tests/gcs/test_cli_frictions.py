@@ -22,7 +22,7 @@ from gcs import advice, cli, client, reproduce, scoring
 from gcs.commands import _param_line, _unknown
 from gcs.report import format_table
 from plant.process.cli import build_parser as plant_parser
-from plant.process.trajectory import TrajectoryWriter, read_trajectory
+from plant.sim.trajectory import TrajectoryWriter, read_trajectory
 
 # --- item 5: a bad argument is one line that says what is wrong, exit 2, no traceback, no usage dump ---------------
 

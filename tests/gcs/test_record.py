@@ -10,11 +10,11 @@ import pytest
 from rerun.chunk import RrdReader
 from rrdread import read_rows, scalars
 
-from fcu.process.record import control_series
+from fcu.record import control_series
 from gcs import viewer
 from gcs.record import log_run
-from plant.process.record import truth_series
 from plant.runtime import recording as rrlog
+from plant.sim.record import truth_series
 from plant.state import Layout
 
 RERUN = str(Path(sys.executable).with_name("rerun"))

@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 from rrdread import read_rows
 
-from fcu.process.record import ControlLogger, control_series
+from fcu.record import ControlLogger, control_series
 from gcs import viewer
 from gcs.telemetry import telemetry_series
 from plant.dynamics import DT_US
-from plant.process.record import TruthLogger, truth_series
 from plant.runtime import recording as rrlog
+from plant.sim.record import TruthLogger, truth_series
 
 RERUN = str(Path(sys.executable).with_name("rerun"))
 

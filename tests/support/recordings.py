@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from plant.dynamics import DT_US
-from plant.process.record import TruthLogger
 from plant.runtime import recording as rrlog
+from plant.sim.record import TruthLogger
 
 STILL = lambda: 0.0  # noqa: E731 - a clock that never advances: flushes happen only on a full buffer or close
 

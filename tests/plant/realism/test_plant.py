@@ -21,10 +21,10 @@ from plant import dynamics, kernels
 from plant import scenarios as pscen
 from plant.frames import R_from_quat
 from plant.hil.contract import MEAS, controls
-from plant.process.lockstep import PlantCore
 from plant.realism import config as RC
 from plant.realism import faults, noise, wind
 from plant.realism.drag import DragParams
+from plant.sim.lockstep import PlantCore
 from plant.state import Layout, initial_state
 
 SEED = 20170601

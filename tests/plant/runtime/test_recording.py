@@ -17,8 +17,8 @@ from rrdread import read_rows
 from states import random_states
 
 from plant.dynamics import DT_US
-from plant.process.record import TruthLogger
 from plant.runtime import recording as rrlog
+from plant.sim.record import TruthLogger
 
 RERUN = str(Path(sys.executable).with_name("rerun"))
 
@@ -81,7 +81,7 @@ CHILD = textwrap.dedent("""
     from plant.runtime import cache
     cache.setup()
     from plant.runtime import recording as rrlog
-    from plant.process.record import TruthLogger
+    from plant.sim.record import TruthLogger
     from plant.model import default_model
     from plant.state import initial_state
     count = [0]

@@ -8,7 +8,7 @@ import pytest
 from plant import dynamics
 from plant import scenarios as pscen
 from plant.hil import contract as hil
-from plant.process.lockstep import PlantCore
+from plant.sim.lockstep import PlantCore
 from plant.state import Layout, initial_state
 
 

@@ -8,7 +8,7 @@ import numpy as np
 from recordings import STILL
 from rrdread import read_rows, scalars
 
-from fcu.process.record import ControlLogger, control_series
+from fcu.record import ControlLogger, control_series
 from plant.dynamics import DT_US
 from plant.runtime import recording as rrlog
 

@@ -12,8 +12,8 @@ from scipy.spatial.transform import Rotation
 from states import random_states
 
 from plant.dynamics import DT_US, arm_points
-from plant.process.record import TruthLogger, truth_series
 from plant.runtime import recording as rrlog
+from plant.sim.record import TruthLogger, truth_series
 from plant.state import Layout, initial_state
 
 ANGLE_TOL_DEG = 1e-9
