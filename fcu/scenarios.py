@@ -37,26 +37,43 @@ from fcu import params as fparams
 from fcu.target import Target
 from plant import scenario_file as sf
 
-THESIS_CONTROLLERS = ("baseline", "adaptive")       # the thesis' law (CTL_MODE 0), without and with the NN
-CONTROLLERS = (*THESIS_CONTROLLERS, "robust")         # robust: the robust law of `fcu.robust` (CTL_MODE 1)
-DEFAULT_CONTROLLER = "robust"        # what `gcs demo` and `gcs sitl` fly unless told otherwise (issue 14, goal 7)
-ABOUT = {"baseline": "the cascaded sliding-mode control alone, Sec. 3.1",
-         "adaptive": "the thesis' adaptive NN on the sliding-mode control, Sec. 3.3",
-         "robust": "the sliding-mode control on the whole AB model with a composite moment estimate, issue #14"}
+
+@dataclass(frozen=True)
+class Controller:
+    """One controller the fcu flies: adding one is one entry of `REGISTRY`."""
+
+    name: str
+    about: str                         # what a banner says of it
+    params: tuple[tuple[str, float], ...]   # the parameters that select it (on top of the defaults)
+    thesis: bool                       # the thesis' law: flown only where a scenario file lists it (else any file)
+
+
+#: Every controller: NN_ENABLE selects the adaptive NN, CTL_MODE the attitude law (0 the thesis', 1 the robust
+#: one of `fcu.robust`; the NN plays no part in the robust law).
+REGISTRY: dict[str, Controller] = {c.name: c for c in (
+    Controller("baseline", "the cascaded sliding-mode control alone, Sec. 3.1",
+               (("NN_ENABLE", 0.0), ("CTL_MODE", 0.0)), thesis=True),
+    Controller("adaptive", "the thesis' adaptive NN on the sliding-mode control, Sec. 3.3",
+               (("NN_ENABLE", 1.0), ("CTL_MODE", 0.0)), thesis=True),
+    Controller("robust", "the sliding-mode control on the whole AB model with a composite moment estimate",
+               (("NN_ENABLE", 0.0), ("CTL_MODE", 1.0)), thesis=False),
+)}
+CONTROLLERS = tuple(REGISTRY)
+THESIS_CONTROLLERS = tuple(n for n, c in REGISTRY.items() if c.thesis)
+DEFAULT_CONTROLLER = "robust"        # what `gcs demo` and `gcs sitl` fly unless told otherwise
 N_LINKS = 2                          # the fcu's nominal model: the thesis' 2-link arm
 
 
 def describe(controller: str) -> str:
     """A controller as a banner names it: "adaptive (the thesis' adaptive NN on ..., Sec. 3.3)"."""
-    return f"{controller} ({ABOUT[controller]})"
+    return f"{controller} ({REGISTRY[controller].about})"
 
 
 def controller_params(controller: str) -> dict[str, float]:
-    """The parameters that select a controller (on top of the defaults): NN_ENABLE and CTL_MODE (the attitude law:
-    0 the thesis', 1 the robust one; the NN plays no part in the robust law)."""
-    if controller not in CONTROLLERS:
-        raise ValueError(f"unknown controller {controller!r}: one of {', '.join(CONTROLLERS)}")
-    return {"NN_ENABLE": 1.0 if controller == "adaptive" else 0.0, "CTL_MODE": 1.0 if controller == "robust" else 0.0}
+    """The parameters that select a controller (on top of the defaults)."""
+    if controller not in REGISTRY:
+        raise ValueError(f"unknown controller {controller!r}: one of {', '.join(REGISTRY)}")
+    return dict(REGISTRY[controller].params)
 
 
 def uses_nn(controller: str) -> bool:
@@ -103,9 +120,10 @@ class FlightScenario:
     def params(self, controller: str) -> dict[str, float]:
         """Parameter overrides this scenario flies `controller` with (on top of the defaults).
 
-        "robust" (the robust law, `fcu.robust`: CTL_MODE 1) flies any scenario, listed in its file or not.
+        A controller that is not the thesis' (the robust law) flies any scenario, listed in its file or not.
         """
-        if controller not in self.controllers and controller != "robust":
+        listed_only = controller not in REGISTRY or REGISTRY[controller].thesis
+        if controller not in self.controllers and listed_only:
             raise ValueError(f"scenario {self.name} is flown with {', '.join(self.controllers)}, not {controller!r}")
         p = dict(controller_params(controller))
         if self.thrust is None:
@@ -113,7 +131,7 @@ class FlightScenario:
         if self.commands.scripted:
             p["SAF_EN"] = 0.0                  # a scripted experiment flies without the safety envelope
         p.update(self.scenario.params_for(controller) if controller in self.controllers
-                 else dict(self.scenario.params))          # robust where not listed: the file's common [params]
+                 else dict(self.scenario.params))          # not listed: the file's common [params]
         return p
 
     def gamma(self, controller: str) -> float | None:
@@ -175,11 +193,11 @@ def check(file: sf.ScenarioFile) -> None:
     """What the fcu refuses in a parsed file (ScenarioError, one line): unknown controllers, unknown parameters or
     values out of their range for some draw, an arm the fcu's nominal model does not have."""
     for i, c in enumerate(file.controllers):
-        if c not in CONTROLLERS:
-            near = difflib.get_close_matches(c, CONTROLLERS, n=1, cutoff=0.6)
+        if c not in REGISTRY:
+            near = difflib.get_close_matches(c, list(REGISTRY), n=1, cutoff=0.6)
             raise sf.ScenarioError(f'{file.source}: controllers[{i}]: unknown controller "{c}"'
                                    + (f'; did you mean "{near[0]}"?' if near else "")
-                                   + f" (the fcu flies: {', '.join(CONTROLLERS)})")
+                                   + f" (the fcu flies: {', '.join(REGISTRY)})")
     spec = file.spec
     entries = [(f"params.{k}", k, v) for k, v in spec["params"].items()]
     entries += [(f"params.{c}.{k}", k, v) for c, tbl in spec["controller_params"].items() for k, v in tbl.items()]

@@ -98,19 +98,23 @@ def test_the_file_params_win_over_the_interpreters_own():
                                      "SMC_EPS": 0.2}
 
 
-def test_controller_names_are_data_selected_through_controller_params(monkeypatch):
-    # GIVEN a fourth controller the fcu learns (as one being added: its own selecting parameter)
-    monkeypatch.setattr(fscen, "CONTROLLERS", (*fscen.CONTROLLERS, "other"))
-    original = fscen.controller_params
-    monkeypatch.setattr(fscen, "controller_params",
-                        lambda c: {"NN_ENABLE": 0.0, "SMC_KS1_R": 2.0} if c == "other" else original(c))
+def test_a_controller_is_one_registry_entry(monkeypatch):
+    # GIVEN a fourth controller the fcu learns as one entry of the registry (its own selecting parameter)
+    monkeypatch.setitem(fscen.REGISTRY, "other", fscen.Controller("other", "a test law",
+                                                                  (("NN_ENABLE", 0.0), ("SMC_KS1_R", 2.0)), True))
     f = sf.loads('name = "r"\ncontrollers = ["other", "baseline"]\n[[commands.roll]]\nkind = "const"\ndeg = 1\n')
-    # WHEN a file names it THEN the fcu flies it with what controller_params says, nothing hard-coded
+    # WHEN a file names it THEN the fcu checks and flies it with what its entry says, nothing else to edit
     fscen.check(f)
     fs = fscen.of(f.nominal())
     assert fs.controllers == ("other", "baseline")
     assert fs.params("other") == {"NN_ENABLE": 0.0, "SMC_KS1_R": 2.0, "ALT_HOLD": 1.0, "SAF_EN": 0.0}
     assert fs.gamma("other") is None
+    assert fscen.describe("other") == "other (a test law)"
+    # AND a thesis-style entry is flown only where listed, a non-thesis one anywhere (as the robust law)
+    with pytest.raises(ValueError, match="is flown with baseline, not 'other'"):
+        fscen.of(sf.loads('name = "s"\ncontrollers = ["baseline"]\n').nominal()).params("other")
+    monkeypatch.setitem(fscen.REGISTRY, "other", fscen.Controller("other", "a test law", (("CTL_MODE", 1.0),), False))
+    assert fscen.of(sf.loads('name = "s"\ncontrollers = ["baseline"]\n').nominal()).params("other")["CTL_MODE"] == 1.0
 
 
 BAD = [
