@@ -7,8 +7,8 @@ and robust, prints one table and checks each goal; `--mc N` runs goal 6 (N paire
 Run: `PYTHONPATH=. .venv/bin/python bench/robust_eval.py [--goals] [--mc 1000] [--timing] [--params JSON]`
 (`--noise SEED`: with sensor errors; `--ablate`: each mechanism off in turn).
 
-Every flight is a scenario file (plant/scenario_files/FORMAT.md): a shipped one by name, or one written here as
-TOML text (`FILES`: pay05, pay05-0, yaw30, dstep-2; `with_rotor_lag`: a shipped file with
+Every flight is a scenario file (plant/scenario_files/FORMAT.md): a shipped one by name, or one of bench/flights/
+(`FILES`: pay05, pay05-0, yaw30, dstep-2; `with_rotor_lag`: a shipped file with
 vehicle.rotor_time_constant_scale; `mc_flight`: goal 6's random flights), flown for the file's duration.
 
 A flight loses control (`lost`) when its tilt error - the angle between the commanded body z axis (from the
@@ -27,6 +27,7 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -54,136 +55,9 @@ GEAR_H = default_model().gear_h   # m: the base's height on the ground
 
 # --- flights beyond the shipped scenarios: scenario files (plant/scenario_files/FORMAT.md) ---------------------
 
-#: gamma_w = gamma_v of the NN as the payload and stress cases fly it (the baseline and robust: no NN).
-GAMMA_005 = """
-[params]
-NN_GAMMA_W = 0.05
-NN_GAMMA_V = 0.05
-"""
-
-#: The joint commands of every scripted thesis flight: q1c = 30 deg sin(0.5 t), q2c = 20 deg sin(0.5 t).
-JOINTS = """
-[[commands.q1]]
-kind = "sine"
-amplitude_deg = 30
-omega = 0.5
-
-[[commands.q2]]
-kind = "sine"
-amplitude_deg = 20
-omega = 0.5
-"""
-
-#: phi1 = 6 deg [sin t, cos t, sin t] (Eq. 4.3), unfiltered with its analytic derivatives, and the joint sinusoids.
-PHI1 = """
-[[commands.roll]]
-kind = "sine"
-amplitude_deg = 6
-omega = 1
-
-[[commands.pitch]]
-kind = "cosine"
-amplitude_deg = 6
-omega = 1
-
-[[commands.yaw]]
-kind = "sine"
-amplitude_deg = 6
-omega = 1
-""" + JOINTS
-
-#: payload.toml's commands: phi1, altitude hold, the gripper saying hold over [5, 15) s (passed through to the
-#: plant, whose payload follows its own schedule).
-PAYLOAD_COMMANDS = """
-[commands]
-frame = "thesis"
-filtered = false
-thrust = "hold"
-""" + PHI1 + """
-[[commands.gripper]]
-at = 5
-hold = true
-
-[[commands.gripper]]
-at = 15
-hold = false
-"""
-
-#: stress-dstep.toml's commands: phi1, the thesis' open-loop trim thrust.
-TRIM_PHI1_COMMANDS = """
-[commands]
-frame = "thesis"
-filtered = false
-thrust = "trim"
-""" + PHI1
-
-
-def _header(name: str, description: str, controllers: str = '["baseline", "adaptive"]') -> str:
-    return (f'format = 1\nname = "{name}"\ndescription = "{description}"\nduration = 20\n'
-            f"controllers = {controllers}\n")
-
-
-#: The issue's flights beyond the shipped scenarios, each a scenario file (key -> its TOML text).
-FILES: dict[str, str] = {
-    "pay05": _header("pay05", "payload's commands, a 0.5 kg point mass held 5-15 s") + GAMMA_005
-    + PAYLOAD_COMMANDS + """
-[payload]
-mass = 0.5
-held = [[5, 15]]
-""",
-    "pay05-0": _header("pay05-0", "payload's commands, a 0.5 kg point mass held from t = 0") + GAMMA_005
-    + PAYLOAD_COMMANDS + """
-[payload]
-mass = 0.5
-held = [[0, "inf"]]
-""",
-    # level hover, a 30 deg yaw step at 5 s (thesis frame) through the command filter, the joint sinusoids
-    "yaw30": _header("yaw30", "level hover, a filtered 30 deg yaw step at 5 s, altitude hold",
-                     '["adaptive", "baseline"]') + GAMMA_005 + """
-[commands]
-frame = "thesis"
-filtered = true
-thrust = "hold"
-
-[[commands.yaw]]
-kind = "step"
-deg = 30
-at = 5
-""" + JOINTS,
-    # stress-dstep's flight with the step [2, -2, 0] N m: Delta1, then the step (base + step, in that order)
-    "dstep-2": _header("dstep-2", "Delta1 plus a step of (2.0, -2.0, 0.0) N m at 5 s") + GAMMA_005
-    + TRIM_PHI1_COMMANDS + """
-[[delta.x]]
-kind = "cosine"
-amplitude_nm = 0.3
-omega = 1
-
-[[delta.x]]
-kind = "step"
-nm = 2.0
-at = 5
-
-[[delta.y]]
-kind = "sine"
-amplitude_nm = -0.2
-omega = 0.5
-
-[[delta.y]]
-kind = "step"
-nm = -2.0
-at = 5
-
-[[delta.z]]
-kind = "sine"
-amplitude_nm = 0.05
-omega = "1/3"
-
-[[delta.z]]
-kind = "step"
-nm = 0.0
-at = 5
-""",
-}
+#: The issue's flights beyond the shipped scenarios (bench/flights/*.toml, which the tests fly too): key -> text.
+FLIGHTS = Path(__file__).resolve().parent / "flights"
+FILES: dict[str, str] = {p.stem: p.read_text() for p in sorted(FLIGHTS.glob("*.toml"))}
 
 
 def with_rotor_lag(name: str, tau_scale: float) -> str:
@@ -493,10 +367,13 @@ def mc_flight(sm: dict) -> Flight:
     payload held over [t_grasp, t_grasp + hold), the body inertia and the rotor time constant scaled."""
     def num(v: float) -> str:
         return repr(float(v))
+    base = FILES["pay05"].split("\n[payload]")[0]          # pay05's header, [params] and commands
+    base = base.replace('name = "pay05"', f'name = "mc{sm["i"]}"')
+    base = base.replace("description = \"payload's commands, a 0.5 kg point mass held 5-15 s\"",
+                        'description = "goal 6 sample"')
     delta = "".join(f'\n[[delta.{a}]]\nkind = "step"\nnm = {num(v)}\nat = {num(sm["t_step"])}\n'
                     for a, v in zip("xyz", sm["step"], strict=True))
-    text = (_header(f"mc{sm['i']}", "goal 6 sample") + GAMMA_005 + PAYLOAD_COMMANDS + delta
-            + f"\n[payload]\nmass = {num(sm['mass'])}\nheld = [[{num(sm['t_grasp'])}, "
+    text = (base + delta + f"\n[payload]\nmass = {num(sm['mass'])}\nheld = [[{num(sm['t_grasp'])}, "
             f"{num(sm['t_grasp'] + sm['hold'])}]]\n"
             + f"\n[vehicle]\ninertia_scale = [{', '.join(num(v) for v in sm['inertia'])}]\n"
             f"rotor_time_constant_scale = {num(sm['tau'])}\n")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -345,109 +346,11 @@ def test_failure_detector_cuts_the_robust_law_0_3_s_after_the_tilt_passes_60_deg
 
 # --- the issue's goals on the named flights -----------------------------------------------------------------------
 
-#: The goals' flights beyond the shipped scenarios, as scenario files (TOML text): the 0.5 kg payload held from
-#: t = 0 on payload.toml's commands (phi1, altitude hold, the gripper saying hold over [5, 15) s, passed through),
-#: and Delta1 + a step of [2, -2, 0] N m at 5 s on stress-dstep.toml's (phi1, trim thrust).
-PHI1_AND_JOINTS = """
-[[commands.roll]]
-kind = "sine"
-amplitude_deg = 6
-omega = 1
-
-[[commands.pitch]]
-kind = "cosine"
-amplitude_deg = 6
-omega = 1
-
-[[commands.yaw]]
-kind = "sine"
-amplitude_deg = 6
-omega = 1
-
-[[commands.q1]]
-kind = "sine"
-amplitude_deg = 30
-omega = 0.5
-
-[[commands.q2]]
-kind = "sine"
-amplitude_deg = 20
-omega = 0.5
-"""
-FILES = {
-    "pay05-0": """format = 1
-name = "pay05-0"
-description = "payload's commands, a 0.5 kg point mass held from t = 0"
-duration = 20
-controllers = ["baseline", "adaptive"]
-
-[params]
-NN_GAMMA_W = 0.05
-NN_GAMMA_V = 0.05
-
-[commands]
-frame = "thesis"
-filtered = false
-thrust = "hold"
-""" + PHI1_AND_JOINTS + """
-[[commands.gripper]]
-at = 5
-hold = true
-
-[[commands.gripper]]
-at = 15
-hold = false
-
-[payload]
-mass = 0.5
-held = [[0, "inf"]]
-""",
-    "dstep-2": """format = 1
-name = "dstep-2"
-description = "Delta1 plus a step of (2.0, -2.0, 0.0) N m at 5 s"
-duration = 20
-controllers = ["baseline", "adaptive"]
-
-[params]
-NN_GAMMA_W = 0.05
-NN_GAMMA_V = 0.05
-
-[commands]
-frame = "thesis"
-filtered = false
-thrust = "trim"
-""" + PHI1_AND_JOINTS + """
-[[delta.x]]
-kind = "cosine"
-amplitude_nm = 0.3
-omega = 1
-
-[[delta.x]]
-kind = "step"
-nm = 2.0
-at = 5
-
-[[delta.y]]
-kind = "sine"
-amplitude_nm = -0.2
-omega = 0.5
-
-[[delta.y]]
-kind = "step"
-nm = -2.0
-at = 5
-
-[[delta.z]]
-kind = "sine"
-amplitude_nm = 0.05
-omega = "1/3"
-
-[[delta.z]]
-kind = "step"
-nm = 0.0
-at = 5
-""",
-}
+#: The goals' flights beyond the shipped scenarios, the files bench/robust_eval.py flies (bench/flights/): the
+#: 0.5 kg payload held from t = 0 on payload.toml's commands (phi1, altitude hold, the gripper saying hold over
+#: [5, 15) s, passed through), and Delta1 + a step of [2, -2, 0] N m at 5 s on stress-dstep.toml's (phi1, trim).
+FLIGHTS = Path(__file__).resolve().parents[2] / "bench" / "flights"
+FILES = {k: (FLIGHTS / f"{k}.toml").read_text() for k in ("pay05-0", "dstep-2")}
 
 
 @functools.cache
