@@ -9,45 +9,24 @@ import numpy as np
 import rerun as rr
 
 from plant.hil import contract as hil
-from plant.runtime.recording import (
-    AXIS_RGB,
-    CMD,
-    EULER_AXES,
-    FILE_BATCH,
-    LOAD_PLOT,
-    MOMENT_AXES,
-    NN,
-    RATE_AXES,
-    ROTOR_RGB,
-    ROTORS_PLOT,
-    SIGMA1_PLOT,
-    SIGMA2_PLOT,
-    TORQUES_PLOT,
-    Batched,
-    RowBuffer,
-    Series,
-    delta_path,
-    euler_path,
-    joint_path,
-    log_styles,
-    rate_path,
-    send_series,
-)
+from plant.runtime import rrnames as rn
+from plant.runtime.recording import FILE_BATCH, Batched, RowBuffer, Series, log_styles, send_series
 
 # --- what the controller computes ------------------------------------------------------------------------------
 
 def control_series(n_links: int = 2) -> tuple[Series, ...]:
     """The series the control logger sends, in the column order of its display matrix."""
-    s = [Series(euler_path(a, CMD), ("cmd (filtered)",), "deg", CMD) for a in EULER_AXES]
-    s += [Series(rate_path(a, CMD), ("cmd Ωc",), "deg/s, FRD", CMD) for a in RATE_AXES]
-    s += [Series(joint_path(i, CMD), (f"q{i + 1} cmd",), "deg", CMD) for i in range(n_links)]
-    s.append(Series(f"{ROTORS_PLOT}/{CMD}", tuple(f"ω{k + 1} cmd" for k in range(4)), "rad/s", CMD, ROTOR_RGB))
-    s.append(Series(f"{TORQUES_PLOT}/{CMD}", tuple(f"τ{i + 1} cmd" for i in range(n_links)), "N·m", CMD,
-                    AXIS_RGB[:n_links]))
-    s += [Series(delta_path(a, NN), ("NN estimate",), "N·m, FRD", NN) for a in MOMENT_AXES]
-    s.append(Series(f"{SIGMA1_PLOT}/{CMD}", EULER_AXES, "deg", CMD, AXIS_RGB))
-    s.append(Series(f"{SIGMA2_PLOT}/{CMD}", RATE_AXES, "deg/s, FRD", CMD, AXIS_RGB))
-    s.append(Series(f"{LOAD_PLOT}/{CMD}", ("control step",), "% of 2.5 ms", CMD))
+    s = [Series(rn.euler_path(a, rn.CMD), ("cmd (filtered)",), "deg", rn.CMD) for a in rn.EULER_AXES]
+    s += [Series(rn.rate_path(a, rn.CMD), ("cmd Ωc",), "deg/s, FRD", rn.CMD) for a in rn.RATE_AXES]
+    s += [Series(rn.joint_path(i, rn.CMD), (f"q{i + 1} cmd",), "deg", rn.CMD) for i in range(n_links)]
+    s.append(Series(f"{rn.ROTORS_PLOT}/{rn.CMD}", tuple(f"ω{k + 1} cmd" for k in range(4)), "rad/s", rn.CMD,
+                    rn.ROTOR_RGB))
+    s.append(Series(f"{rn.TORQUES_PLOT}/{rn.CMD}", tuple(f"τ{i + 1} cmd" for i in range(n_links)), "N·m", rn.CMD,
+                    rn.AXIS_RGB[:n_links]))
+    s += [Series(rn.delta_path(a, rn.NN), ("NN estimate",), "N·m, FRD", rn.NN) for a in rn.MOMENT_AXES]
+    s.append(Series(f"{rn.SIGMA1_PLOT}/{rn.CMD}", rn.EULER_AXES, "deg", rn.CMD, rn.AXIS_RGB))
+    s.append(Series(f"{rn.SIGMA2_PLOT}/{rn.CMD}", rn.RATE_AXES, "deg/s, FRD", rn.CMD, rn.AXIS_RGB))
+    s.append(Series(f"{rn.LOAD_PLOT}/{rn.CMD}", ("control step",), "% of 2.5 ms", rn.CMD))
     return tuple(s)
 
 

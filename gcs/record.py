@@ -12,7 +12,8 @@ from plant import scenarios as pscen
 from plant.hil import contract as hil
 from plant.model import Model
 from plant.runtime import recording as rrlog
-from plant.runtime.recording import CMD, EULER_AXES, Recorder, Series, euler_path, send_series
+from plant.runtime import rrnames as rn
+from plant.runtime.recording import Recorder, Series, send_series
 from plant.sim.record import TruthLogger
 
 if TYPE_CHECKING:
@@ -21,8 +22,8 @@ if TYPE_CHECKING:
 
 def raw_command_series() -> tuple[Series, ...]:
     """The raw (unfiltered) Euler command that the score is taken against."""
-    return tuple(Series(euler_path(a, "raw"), ("raw cmd (scored)",), "deg", CMD, ((160, 160, 160),))
-                 for a in EULER_AXES)
+    return tuple(Series(rn.euler_path(a, "raw"), ("raw cmd (scored)",), "deg", rn.CMD, ((160, 160, 160),))
+                 for a in rn.EULER_AXES)
 
 
 def log_run(recorder: Recorder, res: RunResult | SimpleNamespace, model: Model | None = None,

@@ -13,52 +13,34 @@ from fcu.ground.contract import MASK_IGNORE_ATTITUDE
 from plant.frames import euler_from_quat
 from plant.hil import contract as hil
 from plant.hil.codec import Message
-from plant.runtime.recording import (
-    ALTITUDE_PLOT,
-    CMD,
-    EULER_AXES,
-    LOAD_PLOT,
-    LOG,
-    MAV,
-    RATE_AXES,
-    ROTORS_PLOT,
-    TELEMETRY_FLUSH_SIM_S,
-    TORQUES_PLOT,
-    Batched,
-    RowBuffer,
-    Series,
-    delta_path,
-    euler_path,
-    joint_path,
-    log_styles,
-    rate_path,
-    send_series,
-    set_sim_time,
-)
+from plant.runtime import rrnames as rn
+from plant.runtime import rrstream
+from plant.runtime.recording import TELEMETRY_FLUSH_SIM_S, Batched, RowBuffer, Series, log_styles, send_series
 
 # --- the fcu's MAVLink telemetry as a ground tool hears it ---------------------------------------------------------
 
-NVF_JOINTS = {"Q1": (0, MAV), "Q2": (1, MAV), "Q1_C": (0, CMD), "Q2_C": (1, CMD)}
+NVF_JOINTS = {"Q1": (0, rn.MAV), "Q2": (1, rn.MAV), "Q1_C": (0, rn.CMD), "Q2_C": (1, rn.CMD)}
 NVF_NN = {"NN_DX": "x", "NN_DY": "y", "NN_DZ": "z"}
 
 
 def telemetry_series(n_links: int = 2) -> dict[str, tuple[Series, ...]]:
     """Per message kind, the series `TelemetryLogger` fills (all leaves `mav`)."""
     out: dict[str, tuple[Series, ...]] = {
-        "ATTITUDE": tuple([Series(euler_path(a, MAV), ("telemetry",), "deg", MAV) for a in EULER_AXES]
-                          + [Series(rate_path(a, MAV), ("telemetry",), "deg/s, FRD", MAV) for a in RATE_AXES]),
-        "ATTITUDE_TARGET": tuple(Series(euler_path(a, "mav_target"), ("target (telemetry)",), "deg", MAV)
-                                 for a in EULER_AXES),
+        "ATTITUDE": tuple([Series(rn.euler_path(a, rn.MAV), ("telemetry",), "deg", rn.MAV) for a in rn.EULER_AXES]
+                          + [Series(rn.rate_path(a, rn.MAV), ("telemetry",), "deg/s, FRD", rn.MAV)
+                             for a in rn.RATE_AXES]),
+        "ATTITUDE_TARGET": tuple(Series(rn.euler_path(a, "mav_target"), ("target (telemetry)",), "deg", rn.MAV)
+                                 for a in rn.EULER_AXES),
         "ACTUATOR_OUTPUT_STATUS": (
-            Series(f"{ROTORS_PLOT}/{MAV}", tuple(f"ω{k + 1} telemetry" for k in range(4)), "rad/s", MAV),
-            Series(f"{TORQUES_PLOT}/{MAV}", tuple(f"τ{i + 1} telemetry" for i in range(n_links)), "N·m", MAV)),
-        "SYS_STATUS": (Series(f"{LOAD_PLOT}/{MAV}", ("load (SYS_STATUS)",), "%", MAV),),
-        "GLOBAL_POSITION_INT": (Series(f"{ALTITUDE_PLOT}/{MAV}", ("relative alt (telemetry)",), "m", MAV),),
+            Series(f"{rn.ROTORS_PLOT}/{rn.MAV}", tuple(f"ω{k + 1} telemetry" for k in range(4)), "rad/s", rn.MAV),
+            Series(f"{rn.TORQUES_PLOT}/{rn.MAV}", tuple(f"τ{i + 1} telemetry" for i in range(n_links)), "N·m", rn.MAV)),
+        "SYS_STATUS": (Series(f"{rn.LOAD_PLOT}/{rn.MAV}", ("load (SYS_STATUS)",), "%", rn.MAV),),
+        "GLOBAL_POSITION_INT": (Series(f"{rn.ALTITUDE_PLOT}/{rn.MAV}", ("relative alt (telemetry)",), "m", rn.MAV),),
     }
     for name, (i, leaf) in NVF_JOINTS.items():
-        out[name] = (Series(joint_path(i, f"mav_{leaf}"), (f"{name} telemetry",), "deg", MAV),)
+        out[name] = (Series(rn.joint_path(i, f"mav_{leaf}"), (f"{name} telemetry",), "deg", rn.MAV),)
     for name, a in NVF_NN.items():
-        out[name] = (Series(delta_path(a, "mav_nn"), ("NN (telemetry)",), "N·m, FRD", MAV),)
+        out[name] = (Series(rn.delta_path(a, "mav_nn"), ("NN (telemetry)",), "N·m, FRD", rn.MAV),)
     return out
 
 
@@ -117,9 +99,9 @@ class TelemetryLogger(Batched):
             self._append("SYS_STATUS", self.last_t_us, np.array([msg.load / 10.0]))
             return
         if kind == "STATUSTEXT":
-            set_sim_time(self.rec, self.last_t_us)
+            rrstream.set_sim_time(self.rec, self.last_t_us)
             text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
-            self.rec.log(LOG, rr.TextLog(text.rstrip("\x00"), level=_severity(msg.severity)))
+            self.rec.log(rn.LOG, rr.TextLog(text.rstrip("\x00"), level=_severity(msg.severity)))
             return
         r = telemetry_row(msg)
         if r is None:

@@ -15,7 +15,7 @@ timeline, `sim_time`.
 When a viewer cannot be had, `start` says so in one line before anything flies: no display for `--viewer` (Linux
 without DISPLAY / WAYLAND_DISPLAY), a viewer that exits at start-up, nothing listening at the `--connect` URL.
 With a file to record to (`--rrd`, `gcs demo`'s default) the run goes on recording to it; without one the
-command stops with a UserError (exit 2). A viewer that goes away mid-run is `plant.runtime.recording.Stream`'s.
+command stops with a UserError (exit 2). A viewer that goes away mid-run is `plant.runtime.rrstream.Stream`'s.
 """
 
 from __future__ import annotations
@@ -38,22 +38,8 @@ import rerun.blueprint as rrb
 from gcs.cli import UserError
 from gcs.sinks import add_flags  # noqa: F401  (re-exported: the sink flags every recording command has)
 from plant.runtime import recording as rrlog
-from plant.runtime.recording import (
-    ALTITUDE_PLOT,
-    EULER_AXES,
-    LOAD_PLOT,
-    MOMENT_AXES,
-    PLOTS,
-    RATE_AXES,
-    ROTORS_PLOT,
-    SIGMA1_PLOT,
-    SIGMA2_PLOT,
-    TORQUES_PLOT,
-    TRAIL,
-    TRAIL_S,
-    WIND_PLOT,
-    WORLD,
-)
+from plant.runtime import rrnames as rn
+from plant.runtime import rrstream
 
 VIEW_3D_NAME = "vehicle — world NED (x north, y east, z down), body FRD"
 VIEWER_START_S = 10.0        # wall: how long a spawned viewer gets to open its port
@@ -68,15 +54,15 @@ def rerun_exe() -> str:
 
 def panels() -> list[tuple[str, str]]:
     """The time-series panels, (origin entity, title), in reading order (3 columns)."""
-    out = [(f"{PLOTS}/euler/{a}", f"{a} cmd vs actual (deg)") for a in EULER_AXES]
-    out += [(f"{PLOTS}/rates/{a}", f"{a} rate cmd vs actual vs gyro (deg/s, FRD)") for a in RATE_AXES]
-    out += [(f"{PLOTS}/delta/{a}", f"Δ{a}: NN estimate vs true (N·m, FRD)") for a in MOMENT_AXES]
-    out += [(SIGMA1_PLOT, "σ1 outer sliding variable (deg)"),
-            (SIGMA2_PLOT, "σ2 inner sliding variable (deg/s, FRD)"),
-            (LOAD_PLOT, "fcu compute load (% of 2.5 ms)")]
-    out += [(f"{PLOTS}/joints", "joints cmd vs actual (deg)"),
-            (TORQUES_PLOT, "joint torques cmd vs delivered (N·m)"),
-            (ROTORS_PLOT, "rotor speeds cmd vs actual (rad/s)")]
+    out = [(f"{rn.PLOTS}/euler/{a}", f"{a} cmd vs actual (deg)") for a in rn.EULER_AXES]
+    out += [(f"{rn.PLOTS}/rates/{a}", f"{a} rate cmd vs actual vs gyro (deg/s, FRD)") for a in rn.RATE_AXES]
+    out += [(f"{rn.PLOTS}/delta/{a}", f"Δ{a}: NN estimate vs true (N·m, FRD)") for a in rn.MOMENT_AXES]
+    out += [(rn.SIGMA1_PLOT, "σ1 outer sliding variable (deg)"),
+            (rn.SIGMA2_PLOT, "σ2 inner sliding variable (deg/s, FRD)"),
+            (rn.LOAD_PLOT, "fcu compute load (% of 2.5 ms)")]
+    out += [(f"{rn.PLOTS}/joints", "joints cmd vs actual (deg)"),
+            (rn.TORQUES_PLOT, "joint torques cmd vs delivered (N·m)"),
+            (rn.ROTORS_PLOT, "rotor speeds cmd vs actual (rad/s)")]
     return out
 
 
@@ -88,21 +74,21 @@ def blueprint(n_links: int = 2) -> rrb.Blueprint:
     whichever processes logged them. Angles in degrees, aerospace convention.
     """
     trail_range = rrb.VisibleTimeRanges(rrb.VisibleTimeRange(
-        rrlog.TIMELINE, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-TRAIL_S),
+        rn.TIMELINE, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-rn.TRAIL_S),
         end=rrb.TimeRangeBoundary.cursor_relative()))
     # The view's origin is the chase frame (the vehicle's position, world axes): the vehicle stays in the middle
     # of the view wherever it flies, the ground grid and the trail move past. The eye is behind-left and above.
     eye = rrb.EyeControls3D(position=[-4.0, -4.0, -2.5], look_target=[0.0, 0.0, 0.0], eye_up=[0.0, 0.0, -1.0])
-    view3d = rrb.Spatial3DView(origin=rrlog.CHASE, contents=[WORLD + "/**"], name=VIEW_3D_NAME,
-                               overrides={TRAIL: trail_range}, eye_controls=eye,
+    view3d = rrb.Spatial3DView(origin=rn.CHASE, contents=[rn.WORLD + "/**"], name=VIEW_3D_NAME,
+                               overrides={rn.TRAIL: trail_range}, eye_controls=eye,
                                line_grid=rrb.LineGrid3D(visible=False))      # our own ground grid is at z = 0
 
     def ts(origin: str, name: str) -> rrb.TimeSeriesView:
         return rrb.TimeSeriesView(origin=origin, name=name, plot_legend=rrb.PlotLegend(visible=True))
 
     grid = rrb.Grid(*[ts(o, n) for o, n in panels()], grid_columns=3)
-    bottom = rrb.Horizontal(ts(ALTITUDE_PLOT, "altitude (m, up)"),
-                            ts(WIND_PLOT, "wind at the vehicle (m/s, NED; plant realism)"))
+    bottom = rrb.Horizontal(ts(rn.ALTITUDE_PLOT, "altitude (m, up)"),
+                            ts(rn.WIND_PLOT, "wind at the vehicle (m/s, NED; plant realism)"))
     side = rrb.Vertical(grid, bottom, row_shares=[6, 1])
     return rrb.Blueprint(rrb.Horizontal(view3d, side, column_shares=[2, 3]),
                          rrb.TimePanel(state="collapsed"), collapse_panels=True)
@@ -298,13 +284,13 @@ def start(args: argparse.Namespace) -> ViewerSession:
     A viewer that cannot be had (no display, it exits at start-up, nothing at the URL) is said in one line; the run
     then records to its file only, or, with no file, a UserError stops the command before anything starts.
     """
-    rid = args.recording_id or rrlog.recording_id_from_env()
+    rid = args.recording_id or rrstream.recording_id_from_env()
     s = ViewerSession(rid, rrd=Path(args.rrd) if args.rrd else None, connect=args.connect)
     if (args.viewer or args.web) and s.connect is not None:
         raise UserError("choose one of --connect and --viewer/--web")
     if s.connect is not None:
         try:
-            up = rrlog.listening(s.connect)
+            up = rrstream.listening(s.connect)
         except ValueError as exc:
             raise UserError(f"--connect: {exc}") from None
         if not up:

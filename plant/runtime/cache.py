@@ -64,7 +64,7 @@ def kernel_sources(root: Path = _ROOT) -> tuple[str, ...]:
 
 
 #: rerun logs a warning for every footerless part file we write on purpose (gcs merges them), and an error per
-#: flush and per retry while a live viewer is unreachable, which `plant.runtime.recording.Stream` reports itself
+#: flush and per retry while a live viewer is unreachable, which `plant.runtime.rrstream.Stream` reports itself
 #: in one line (and then drops the viewer); keep them quiet.
 RUST_LOG_DEFAULT = "warn,re_log_encoding::rrd::file_sink=error,re_grpc_client=off,re_sdk::recording_stream=off"
 

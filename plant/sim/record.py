@@ -12,43 +12,9 @@ from plant.dynamics import arm_points_rows
 from plant.frames import euler_rows
 from plant.hil import contract as hil
 from plant.model import Model
-from plant.runtime.recording import (
-    ALTITUDE_PLOT,
-    ARM,
-    AXES,
-    AXIS_RGB,
-    BODY,
-    BOOMS,
-    CHASE,
-    EULER_AXES,
-    FILE_BATCH,
-    GROUND,
-    MEAS,
-    MOMENT_AXES,
-    PAYLOAD,
-    RATE_AXES,
-    ROTOR_RGB,
-    ROTORS,
-    ROTORS_PLOT,
-    TORQUES_PLOT,
-    TRAIL,
-    TRUE,
-    VEHICLE,
-    WIND_ARROW,
-    WIND_PLOT,
-    WORLD,
-    Batched,
-    RowBuffer,
-    Series,
-    delta_path,
-    euler_path,
-    joint_path,
-    log_styles,
-    rate_path,
-    send_series,
-    set_sim_time,
-    sim_time,
-)
+from plant.runtime import rrnames as rn
+from plant.runtime import rrstream
+from plant.runtime.recording import FILE_BATCH, Batched, RowBuffer, Series, log_styles, send_series
 from plant.state import Layout
 
 # --- the true state and the 3D vehicle ---------------------------------------------------------------------------
@@ -56,17 +22,19 @@ from plant.state import Layout
 def truth_series(n_links: int = 2, realism: bool = False) -> tuple[Series, ...]:
     """The series the truth logger sends, in the column order of its display matrix; with realism, the body rates
     the fcu receives (noisy) beside the true ones, and the wind (NED) last."""
-    s = [Series(euler_path(a, TRUE), ("true",), "deg") for a in EULER_AXES]
-    s += [Series(rate_path(a, TRUE), ("true",), "deg/s, FRD") for a in RATE_AXES]
-    s += [Series(joint_path(i, TRUE), (f"q{i + 1} true",), "deg") for i in range(n_links)]
-    s.append(Series(f"{ROTORS_PLOT}/{TRUE}", tuple(f"ω{k + 1} true" for k in range(4)), "rad/s", TRUE, ROTOR_RGB))
-    s.append(Series(f"{TORQUES_PLOT}/{TRUE}", tuple(f"τ{i + 1} delivered" for i in range(n_links)), "N·m", TRUE,
-                    AXIS_RGB[:n_links]))
-    s += [Series(delta_path(a, TRUE), ("true Δ",), "N·m, FRD") for a in MOMENT_AXES]
-    s.append(Series(f"{ALTITUDE_PLOT}/{TRUE}", ("true",), "m"))
+    s = [Series(rn.euler_path(a, rn.TRUE), ("true",), "deg") for a in rn.EULER_AXES]
+    s += [Series(rn.rate_path(a, rn.TRUE), ("true",), "deg/s, FRD") for a in rn.RATE_AXES]
+    s += [Series(rn.joint_path(i, rn.TRUE), (f"q{i + 1} true",), "deg") for i in range(n_links)]
+    s.append(Series(f"{rn.ROTORS_PLOT}/{rn.TRUE}", tuple(f"ω{k + 1} true" for k in range(4)), "rad/s", rn.TRUE,
+                    rn.ROTOR_RGB))
+    s.append(Series(f"{rn.TORQUES_PLOT}/{rn.TRUE}", tuple(f"τ{i + 1} delivered" for i in range(n_links)), "N·m",
+                    rn.TRUE,
+                    rn.AXIS_RGB[:n_links]))
+    s += [Series(rn.delta_path(a, rn.TRUE), ("true Δ",), "N·m, FRD") for a in rn.MOMENT_AXES]
+    s.append(Series(f"{rn.ALTITUDE_PLOT}/{rn.TRUE}", ("true",), "m"))
     if realism:
-        s += [Series(rate_path(a, MEAS), ("gyro (fcu)",), "deg/s, FRD", MEAS) for a in RATE_AXES]
-        s.append(Series(f"{WIND_PLOT}/{TRUE}", ("north", "east", "down"), "m/s, NED", TRUE, AXIS_RGB))
+        s += [Series(rn.rate_path(a, rn.MEAS), ("gyro (fcu)",), "deg/s, FRD", rn.MEAS) for a in rn.RATE_AXES]
+        s.append(Series(f"{rn.WIND_PLOT}/{rn.TRUE}", ("north", "east", "down"), "m/s, NED", rn.TRUE, rn.AXIS_RGB))
     return tuple(s)
 
 
@@ -103,21 +71,21 @@ def rotor_positions_B(model: Model) -> np.ndarray:
 def log_scene_static(rec: rr.RecordingStream, model: Model, ground_half_m: float = 40.0,
                      ground_step_m: float = 2.0) -> None:
     """World convention, ground grid, axes, and the vehicle's static parts (body box, booms, rotors), in NED/FRD."""
-    rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
-    rec.log(CHASE, rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
+    rec.log(rn.WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
+    rec.log(rn.CHASE, rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
     ticks = np.arange(-ground_half_m, ground_half_m + 1e-9, ground_step_m)
     lines = [[[t, -ground_half_m, 0.0], [t, ground_half_m, 0.0]] for t in ticks]
     lines += [[[-ground_half_m, t, 0.0], [ground_half_m, t, 0.0]] for t in ticks]
-    rec.log(GROUND, rr.LineStrips3D(lines, colors=[[150, 150, 150]], radii=[0.01]), static=True)
-    rec.log(AXES, rr.Arrows3D(vectors=[[2.0, 0, 0], [0, 2.0, 0], [0, 0, 2.0]], colors=list(AXIS_RGB),
+    rec.log(rn.GROUND, rr.LineStrips3D(lines, colors=[[150, 150, 150]], radii=[0.01]), static=True)
+    rec.log(rn.AXES, rr.Arrows3D(vectors=[[2.0, 0, 0], [0, 2.0, 0], [0, 0, 2.0]], colors=list(rn.AXIS_RGB),
                               labels=["N", "E", "D"]), static=True)
     rotors = hil.vec_to_mav(rotor_positions_B(model))
-    rec.log(BODY, rr.Boxes3D(half_sizes=[[0.12, 0.12, 0.04]], colors=[[90, 90, 100]], fill_mode="solid"),
+    rec.log(rn.BODY, rr.Boxes3D(half_sizes=[[0.12, 0.12, 0.04]], colors=[[90, 90, 100]], fill_mode="solid"),
             static=True)
-    rec.log(BOOMS, rr.LineStrips3D([[[0.0, 0.0, 0.0], list(r)] for r in rotors], colors=[[60, 60, 60]],
+    rec.log(rn.BOOMS, rr.LineStrips3D([[[0.0, 0.0, 0.0], list(r)] for r in rotors], colors=[[60, 60, 60]],
                                    radii=[0.012]), static=True)
-    rec.log(ROTORS, rr.Ellipsoids3D(centers=rotors, half_sizes=[[0.12, 0.12, 0.008]] * 4,
-                                    colors=list(ROTOR_RGB), fill_mode="solid",
+    rec.log(rn.ROTORS, rr.Ellipsoids3D(centers=rotors, half_sizes=[[0.12, 0.12, 0.008]] * 4,
+                                    colors=list(rn.ROTOR_RGB), fill_mode="solid",
                                     labels=[str(k + 1) for k in range(4)]), static=True)
 
 
@@ -146,7 +114,7 @@ class TruthLogger(Batched):
         log_styles(rec, self.series)
         log_scene_static(rec, model)
         if realism:
-            rec.log(WIND_ARROW, rr.Arrows3D.from_fields(colors=[[0, 165, 150]], radii=[0.03], labels=["wind"]),
+            rec.log(rn.WIND_ARROW, rr.Arrows3D.from_fields(colors=[[0, 165, 150]], radii=[0.03], labels=["wind"]),
                     static=True)
 
     def log_step(self, t_us: int, x: np.ndarray, delta_B: np.ndarray | None = None,
@@ -194,22 +162,22 @@ class TruthLogger(Batched):
         ts = t_us[ks]
         pos = hil.vec_to_mav(x[ks][:, lay.p_W])                      # NED
         quat = hil.quat_to_mav(x[ks][:, lay.quat])                    # [w,x,y,z] FRD -> NED
-        idx = [sim_time(ts)]
-        self.rec.send_columns(VEHICLE, indexes=idx,
+        idx = [rrstream.sim_time(ts)]
+        self.rec.send_columns(rn.VEHICLE, indexes=idx,
                               columns=rr.Transform3D.columns(translation=pos, quaternion=quat[:, [1, 2, 3, 0]]))
-        self.rec.send_columns(CHASE, indexes=idx, columns=rr.Transform3D.columns(translation=pos))
+        self.rec.send_columns(rn.CHASE, indexes=idx, columns=rr.Transform3D.columns(translation=pos))
         if wind is not None:                        # 1 m above the vehicle, world NED axes, 1 m per m/s
-            self.rec.send_columns(WIND_ARROW, indexes=idx, columns=rr.Arrows3D.columns(
+            self.rec.send_columns(rn.WIND_ARROW, indexes=idx, columns=rr.Arrows3D.columns(
                 vectors=wind[ks], origins=np.tile([0.0, 0.0, -1.0], (ks.size, 1))))
-        self.rec.send_columns(TRAIL, indexes=idx, columns=rr.Points3D.columns(positions=pos))
+        self.rec.send_columns(rn.TRAIL, indexes=idx, columns=rr.Points3D.columns(positions=pos))
         pts = arm_points_rows(self.model, x[ks][:, lay.q])                               # body FLU
         arms = hil.vec_to_mav(pts.reshape(-1, 3)).reshape(pts.shape)                 # body FRD
-        self.rec.send_columns(ARM, indexes=idx, columns=rr.LineStrips3D.columns(strips=arms))
+        self.rec.send_columns(rn.ARM, indexes=idx, columns=rr.LineStrips3D.columns(strips=arms))
         for j, k in enumerate(ks):
             h = bool(held[k])
             if h or h != self._held:
-                set_sim_time(self.rec, int(ts[j]))
-                self.rec.log(PAYLOAD, rr.Points3D([arms[j][-1]], radii=[0.06], colors=[[220, 40, 40]]) if h
+                rrstream.set_sim_time(self.rec, int(ts[j]))
+                self.rec.log(rn.PAYLOAD, rr.Points3D([arms[j][-1]], radii=[0.06], colors=[[220, 40, 40]]) if h
                              else rr.Clear(recursive=False))
             self._held = h
 

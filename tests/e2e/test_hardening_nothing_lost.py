@@ -12,7 +12,7 @@ from rrdread import read_rows
 from watch import fly_until, sim_time, wait_line
 
 from gcs.viewer import rerun_exe
-from plant.runtime import recording as rrlog
+from plant.runtime import rrnames as rn
 
 os.environ.setdefault("MAVLINK20", "1")
 
@@ -43,7 +43,7 @@ def test_fcu_killed_its_tlog_is_readable_to_the_last_second(procs, tmp_path):
     assert last_ms >= (t_kill - 1.0) * 1000, (last_ms, t_kill)
     # AND rerun reads the .rrd (no footer) chunk by chunk: every batch written before the kill is there
     n = sum(ch.num_rows for ch in RrdReader(str(rrd)).stream()
-            if ch.entity_path == rrlog.euler_path("roll", rrlog.CMD) and not ch.is_static)
+            if ch.entity_path == rn.euler_path("roll", rn.CMD) and not ch.is_static)
     assert n * 0.0025 >= t_kill - 2.0, (n, t_kill)     # batches are at most FLUSH_S = 0.5 s wall old at --speed 1
     print(f"fcu killed at t={t_kill:.2f} s: tlog to {last_ms / 1000:.2f} s, rrd {n} rows ({n * 0.0025:.2f} s)")
 
@@ -69,7 +69,7 @@ def test_killed_process_rrd_is_readable_to_the_last_second(procs, tmp_path, vict
         procs.kill9(fcu if victim == "fcu" else plant)
     # THEN rerun reads its recording to within a second of the kill (a batch is flushed once its oldest row is
     # FLUSH_S wall / FLUSH_SIM_S sim old, and rr.flush puts it in the file descriptor, which survives the process)
-    entity = rrlog.euler_path("roll", rrlog.CMD if victim == "fcu" else rrlog.TRUE)
+    entity = rn.euler_path("roll", rn.CMD if victim == "fcu" else rn.TRUE)
     last = _rrd_last_s(rrd, entity)
     print(f"{victim} killed at t={t_kill:.2f} s: its rrd holds {entity} to {last:.2f} s "
           f"({t_kill - last:.2f} s lost)")
@@ -113,12 +113,12 @@ def test_gcs_killed_its_parts_and_tlog_are_readable_to_the_last_second(procs, tm
         while _running(pid):
             assert time.monotonic() < end, f"child {pid} still running after gcs was killed"
             time.sleep(0.05)
-    t_end = _rrd_last_s(parts[0], rrlog.euler_path("roll", rrlog.TRUE))    # the plant's last step: the kill
+    t_end = _rrd_last_s(parts[0], rn.euler_path("roll", rn.TRUE))    # the plant's last step: the kill
     assert t_before <= t_end < t_before + 2.0, (t_before, t_end)
     # AND every part and the .tlog read back to within a second of the kill; gcs' part has its telemetry
     got = {"tlog": _tlog_last_ms(tlog) * 1e-3,
-           "fcu part": _rrd_last_s(parts[1], rrlog.euler_path("roll", rrlog.CMD)),
-           "gcs part": _rrd_last_s(parts[2], rrlog.euler_path("roll", rrlog.MAV))}
+           "fcu part": _rrd_last_s(parts[1], rn.euler_path("roll", rn.CMD)),
+           "gcs part": _rrd_last_s(parts[2], rn.euler_path("roll", rn.MAV))}
     print(f"gcs killed at t={t_end:.2f} s: " + ", ".join(f"{k} to {v:.2f} s ({t_end - v:.2f} s lost)"
                                                           for k, v in got.items()))
     for k, v in got.items():
@@ -128,5 +128,5 @@ def test_gcs_killed_its_parts_and_tlog_are_readable_to_the_last_second(procs, tm
     r = procs.run([rerun_exe(), "rrd", "merge", "--continue-on-error", *map(str, parts), "-o", str(merged)])
     assert r.returncode == 0, r.stderr
     rows, _, _ = read_rows(merged)
-    for e in (rrlog.euler_path("roll", leaf) for leaf in (rrlog.TRUE, rrlog.CMD, rrlog.MAV)):
+    for e in (rn.euler_path("roll", leaf) for leaf in (rn.TRUE, rn.CMD, rn.MAV)):
         assert rows[e].t_ns.size > 0, e

@@ -16,7 +16,7 @@ from plant.dynamics import DT_US
 from plant.frames import euler_rows
 from plant.hil import contract as hil
 from plant.model import default_model
-from plant.runtime import recording as rrlog
+from plant.runtime import rrnames as rn
 from plant.sim.record import truth_series
 from plant.sim.trajectory import header_rows, read_trajectory
 from plant.state import Layout
@@ -59,11 +59,11 @@ def assert_truth_matches(rows: dict, t_us: np.ndarray, x: np.ndarray) -> None:
         assert s.path in rows, s.path
         assert np.array_equal(rows[s.path].t_ns, t_us * 1000), s.path
     eul = np.degrees(hil.euler_to_mav(euler_rows(x[:, lay.quat])))
-    for i, a in enumerate(rrlog.EULER_AXES):
-        got = scalars(rows[rrlog.euler_path(a, rrlog.TRUE)])[:, 0]
+    for i, a in enumerate(rn.EULER_AXES):
+        got = scalars(rows[rn.euler_path(a, rn.TRUE)])[:, 0]
         np.testing.assert_allclose(got, eul[:, i], atol=1e-9)
-    np.testing.assert_array_equal(scalars(rows[f"{rrlog.ALTITUDE_PLOT}/{rrlog.TRUE}"])[:, 0], x[:, lay.p_W][:, 2])
-    np.testing.assert_array_equal(scalars(rows[f"{rrlog.ROTORS_PLOT}/{rrlog.TRUE}"]), x[:, lay.omega])
+    np.testing.assert_array_equal(scalars(rows[f"{rn.ALTITUDE_PLOT}/{rn.TRUE}"])[:, 0], x[:, lay.p_W][:, 2])
+    np.testing.assert_array_equal(scalars(rows[f"{rn.ROTORS_PLOT}/{rn.TRUE}"]), x[:, lay.omega])
 
 
 def test_gcs_case_rrd_is_one_merged_file_with_the_plants_trajectory(tmp_path: Path, procs) -> None:
@@ -89,7 +89,7 @@ def test_gcs_case_rrd_is_one_merged_file_with_the_plants_trajectory(tmp_path: Pa
     # AND the fcu's side is there at full rate too (command, Ωc, NN, σ, load), on the same timeline
     for s in control_series(2):
         assert np.array_equal(rows[s.path].t_ns, tr.t_us * 1000), s.path
-    assert rrlog.VEHICLE in rows and rrlog.BODY in static
+    assert rn.VEHICLE in rows and rn.BODY in static
 
 
 def test_sigterm_of_plant_and_fcu_leaves_recording_and_tlog_complete(tmp_path: Path, procs) -> None:
@@ -113,7 +113,7 @@ def test_sigterm_of_plant_and_fcu_leaves_recording_and_tlog_complete(tmp_path: P
     assert {r.recording_id for r in recs} == {"sigterm-run"}
     assert_truth_matches(rows, tr.t_us, tr.x)
     steps = json.loads((tmp_path / "fcu.json").read_text())["steps"]
-    assert rows[rrlog.euler_path("roll", rrlog.CMD)].t_ns.size == steps >= tr.t_us.size
+    assert rows[rn.euler_path("roll", rn.CMD)].t_ns.size == steps >= tr.t_us.size
     # AND the tlog reads back with every lockstep answer the fcu sent
     msgs = read_tlog(tlog)
     answers = {m.time_usec for m in msgs if m.get_type() == "HIL_ACTUATOR_CONTROLS"}
@@ -138,11 +138,11 @@ def test_ctrl_c_of_gcs_sitl_leaves_one_recording_and_the_tlog(tmp_path: Path, pr
     verify(procs, rrd)
     rows, _, recs = read_rows(rrd)
     assert len({r.recording_id for r in recs}) == 1
-    t = rows[rrlog.euler_path("roll", rrlog.TRUE)].t_ns
+    t = rows[rn.euler_path("roll", rn.TRUE)].t_ns
     assert t.size >= 2000 and np.array_equal(t, np.arange(t.size) * DT_US * 1000)
-    c = rows[rrlog.euler_path("roll", rrlog.CMD)].t_ns
+    c = rows[rn.euler_path("roll", rn.CMD)].t_ns
     assert abs(c.size - t.size) <= 1 and np.array_equal(c, np.arange(c.size) * DT_US * 1000)
-    assert rows[rrlog.euler_path("roll", rrlog.MAV)].t_ns.size > 0
+    assert rows[rn.euler_path("roll", rn.MAV)].t_ns.size > 0
     # AND the tlog reads back (pymavlink), the lockstep and the ground traffic in it
     kinds = {m.get_type() for m in read_tlog(tlog)}
     assert {"HIL_SENSOR", "HIL_ACTUATOR_CONTROLS", "HEARTBEAT", "ATTITUDE"} <= kinds

@@ -11,6 +11,7 @@ from rrdread import read_rows, scalars
 from fcu.record import ControlLogger, control_series
 from plant.dynamics import DT_US
 from plant.runtime import recording as rrlog
+from plant.runtime import rrnames as rn
 
 
 def test_control_logger_rows_and_frames(tmp_path: Path, rng) -> None:
@@ -31,14 +32,14 @@ def test_control_logger_rows_and_frames(tmp_path: Path, rng) -> None:
     # THEN every series has K rows; Euler-like values flip pitch and yaw, body vectors flip y and z; degrees
     for p in (s.path for s in control_series(2)):
         assert rows[p].t_ns.size == K, p
-    for i, a in enumerate(rrlog.EULER_AXES):
-        assert np.allclose(scalars(rows[rrlog.euler_path(a, rrlog.CMD)])[:, 0], np.degrees(E[:, i] * P[i]))
-    for i, a in enumerate(rrlog.RATE_AXES):
-        assert np.allclose(scalars(rows[rrlog.rate_path(a, rrlog.CMD)])[:, 0], np.degrees(W[:, i] * P[i]))
-    for i, a in enumerate(rrlog.MOMENT_AXES):
-        assert np.allclose(scalars(rows[rrlog.delta_path(a, rrlog.NN)])[:, 0], N[:, i] * P[i])
-    assert np.allclose(scalars(rows[f"{rrlog.SIGMA1_PLOT}/cmd"]), np.degrees(S1 * P))
-    assert np.allclose(scalars(rows[f"{rrlog.SIGMA2_PLOT}/cmd"]), np.degrees(S2 * P))
-    assert np.allclose(scalars(rows[f"{rrlog.LOAD_PLOT}/cmd"])[:, 0], 100 * L)
-    assert np.allclose(scalars(rows[f"{rrlog.ROTORS_PLOT}/cmd"]), Om)
-    assert np.allclose(scalars(rows[f"{rrlog.TORQUES_PLOT}/cmd"]), T)
+    for i, a in enumerate(rn.EULER_AXES):
+        assert np.allclose(scalars(rows[rn.euler_path(a, rn.CMD)])[:, 0], np.degrees(E[:, i] * P[i]))
+    for i, a in enumerate(rn.RATE_AXES):
+        assert np.allclose(scalars(rows[rn.rate_path(a, rn.CMD)])[:, 0], np.degrees(W[:, i] * P[i]))
+    for i, a in enumerate(rn.MOMENT_AXES):
+        assert np.allclose(scalars(rows[rn.delta_path(a, rn.NN)])[:, 0], N[:, i] * P[i])
+    assert np.allclose(scalars(rows[f"{rn.SIGMA1_PLOT}/cmd"]), np.degrees(S1 * P))
+    assert np.allclose(scalars(rows[f"{rn.SIGMA2_PLOT}/cmd"]), np.degrees(S2 * P))
+    assert np.allclose(scalars(rows[f"{rn.LOAD_PLOT}/cmd"])[:, 0], 100 * L)
+    assert np.allclose(scalars(rows[f"{rn.ROTORS_PLOT}/cmd"]), Om)
+    assert np.allclose(scalars(rows[f"{rn.TORQUES_PLOT}/cmd"]), T)

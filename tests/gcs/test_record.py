@@ -14,6 +14,7 @@ from fcu.record import control_series
 from gcs import viewer
 from gcs.record import log_run
 from plant.runtime import recording as rrlog
+from plant.runtime import rrnames as rn
 from plant.sim.record import truth_series
 from plant.state import Layout
 
@@ -47,14 +48,14 @@ def test_in_process_run_recorded_one_row_per_control_step(tmp_path: Path, model,
         assert np.array_equal(rows[s.path].t_ns, res.time_us * 1000), s.path
     # and the values are the run's: true rotor speeds, applied commands, the NN estimate in FRD, the true Delta1
     lay = Layout(model.n_links)
-    assert np.array_equal(scalars(rows[f"{rrlog.ROTORS_PLOT}/true"]), res.x[:, lay.omega])
-    assert np.array_equal(scalars(rows[f"{rrlog.ROTORS_PLOT}/cmd"]), res.omega_c)
-    assert np.allclose(scalars(rows[rrlog.delta_path("y", rrlog.NN)])[:, 0], -res.nn_delta[:, 1], rtol=0, atol=0)
+    assert np.array_equal(scalars(rows[f"{rn.ROTORS_PLOT}/true"]), res.x[:, lay.omega])
+    assert np.array_equal(scalars(rows[f"{rn.ROTORS_PLOT}/cmd"]), res.omega_c)
+    assert np.allclose(scalars(rows[rn.delta_path("y", rn.NN)])[:, 0], -res.nn_delta[:, 1], rtol=0, atol=0)
     t = res.time_us * 1e-6
-    assert np.allclose(scalars(rows[rrlog.delta_path("x", rrlog.TRUE)])[:, 0], 0.3 * np.cos(t), atol=1e-12)
-    assert np.allclose(scalars(rows[rrlog.delta_path("y", rrlog.TRUE)])[:, 0], 0.2 * np.sin(t / 2), atol=1e-12)
-    assert np.allclose(scalars(rows[rrlog.euler_path("pitch", "raw")])[:, 0], -np.degrees(res.euler_cmd[:, 1]))
-    assert rows[rrlog.VEHICLE].t_ns.size == 25
+    assert np.allclose(scalars(rows[rn.delta_path("x", rn.TRUE)])[:, 0], 0.3 * np.cos(t), atol=1e-12)
+    assert np.allclose(scalars(rows[rn.delta_path("y", rn.TRUE)])[:, 0], 0.2 * np.sin(t / 2), atol=1e-12)
+    assert np.allclose(scalars(rows[rn.euler_path("pitch", "raw")])[:, 0], -np.degrees(res.euler_cmd[:, 1]))
+    assert rows[rn.VEHICLE].t_ns.size == 25
 
 
 def test_a_saved_trace_file_is_logged_like_the_run(tmp_path: Path, case5_run) -> None:
@@ -65,4 +66,4 @@ def test_a_saved_trace_file_is_logged_like_the_run(tmp_path: Path, case5_run) ->
     log_trace_file(r, str(npz), "5")
     r.close()
     rows, _, _ = read_rows(path)
-    assert rows[rrlog.euler_path("roll", rrlog.TRUE)].t_ns.size == case5_run.time_us.size
+    assert rows[rn.euler_path("roll", rn.TRUE)].t_ns.size == case5_run.time_us.size

@@ -166,7 +166,7 @@ def test_run_refuses_what_it_cannot_do(tmp_path, capsys):
 def test_run_records_the_files_own_plant_half(tmp_path, capsys):
     from rrdread import read_rows, scalars
 
-    from plant.runtime import recording as rrlog
+    from plant.runtime import rrnames as rn
 
     # GIVEN a file named like a shipped case ("5") but with its own Delta
     p = tmp_path / "mine.toml"
@@ -177,5 +177,5 @@ def test_run_records_the_files_own_plant_half(tmp_path, capsys):
     assert f"recording: {rrd}" in capsys.readouterr().out
     # THEN the recording's true Delta is the file's (0.25 N m about body y; FRD: -0.25), not case 5's Delta1
     rows, _, _ = read_rows(rrd)
-    y = scalars(rows[rrlog.delta_path("y", rrlog.TRUE)])[:, 0]
+    y = scalars(rows[rn.delta_path("y", rn.TRUE)])[:, 0]
     assert y.size == 400 and np.allclose(np.abs(y), 0.25, rtol=0, atol=1e-12)

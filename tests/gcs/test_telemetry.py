@@ -11,6 +11,7 @@ from rrdread import read_rows, scalars
 
 from gcs.telemetry import TelemetryLogger
 from plant.runtime import recording as rrlog
+from plant.runtime import rrnames as rn
 
 
 def test_telemetry_logger_from_mavlink(tmp_path: Path) -> None:
@@ -36,16 +37,16 @@ def test_telemetry_logger_from_mavlink(tmp_path: Path) -> None:
     r.close()
     rows, _, _ = read_rows(path)
     # THEN each stream lands on sim_time from its own time stamp, in degrees, MAVLink signs untouched
-    roll = rows[rrlog.euler_path("roll", rrlog.MAV)]
+    roll = rows[rn.euler_path("roll", rn.MAV)]
     assert np.array_equal(roll.t_ns, np.arange(50) * 20_000_000)
     assert np.allclose(scalars(roll)[:, 0], np.degrees(0.1), atol=1e-5)
-    assert np.allclose(scalars(rows[rrlog.euler_path("yaw", rrlog.MAV)])[:, 0], np.degrees(-0.3), atol=1e-5)
-    tgt = rows[rrlog.euler_path("roll", "mav_target")]
+    assert np.allclose(scalars(rows[rn.euler_path("yaw", rn.MAV)])[:, 0], np.degrees(-0.3), atol=1e-5)
+    tgt = rows[rn.euler_path("roll", "mav_target")]
     assert tgt.t_ns.size == 10 and np.allclose(scalars(tgt)[:, 0], 5.7296, atol=1e-3)
-    assert np.allclose(scalars(rows[rrlog.joint_path(0, "mav_cmd")])[:, 0], np.degrees(0.5), atol=1e-5)
-    assert np.allclose(scalars(rows[rrlog.delta_path("x", "mav_nn")])[:, 0], 0.25)
-    rot = rows[f"{rrlog.ROTORS_PLOT}/mav"]
+    assert np.allclose(scalars(rows[rn.joint_path(0, "mav_cmd")])[:, 0], np.degrees(0.5), atol=1e-5)
+    assert np.allclose(scalars(rows[rn.delta_path("x", "mav_nn")])[:, 0], 0.25)
+    rot = rows[f"{rn.ROTORS_PLOT}/mav"]
     assert np.array_equal(rot.t_ns, np.arange(10) * 100_000_000)
     assert np.allclose(scalars(rot)[0], [900, 901, 902, 903])
-    assert np.allclose(scalars(rows[f"{rrlog.LOAD_PLOT}/mav"])[:, 0], 25.0)
-    assert rrlog.LOG in rows
+    assert np.allclose(scalars(rows[f"{rn.LOAD_PLOT}/mav"])[:, 0], 25.0)
+    assert rn.LOG in rows

@@ -14,6 +14,7 @@ from gcs import viewer
 from gcs.telemetry import telemetry_series
 from plant.dynamics import DT_US
 from plant.runtime import recording as rrlog
+from plant.runtime import rrnames as rn
 from plant.sim.record import TruthLogger, truth_series
 
 RERUN = str(Path(sys.executable).with_name("rerun"))
@@ -50,8 +51,8 @@ def test_parts_of_one_run_merge_into_one_file(tmp_path: Path, model, procs) -> N
     assert out == tmp_path / "run.rrd" and sorted(p.name for p in tmp_path.iterdir()) == ["run.rrd"]
     rows, _, recs = read_rows(out)
     assert {r.recording_id for r in recs} == {"run-1"}
-    assert rows[rrlog.euler_path("roll", rrlog.TRUE)].t_ns.size == 100
-    assert rows[rrlog.euler_path("roll", rrlog.CMD)].t_ns.size == 100
+    assert rows[rn.euler_path("roll", rn.TRUE)].t_ns.size == 100
+    assert rows[rn.euler_path("roll", rn.CMD)].t_ns.size == 100
     res = procs.run([RERUN, "rrd", "verify", str(out)])
     assert res.returncode == 0, res.stdout + res.stderr
 

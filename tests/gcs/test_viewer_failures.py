@@ -24,7 +24,8 @@ import rerun as rr
 from rerun.chunk import RrdReader
 
 from gcs.viewer import free_port, rerun_exe, wait_port
-from plant.runtime import recording as rrlog
+from plant.runtime import rrnames as rn
+from plant.runtime import rrstream
 
 pytestmark = pytest.mark.process
 
@@ -113,7 +114,7 @@ def _assert_merged(rrd: Path) -> None:
     out = subprocess.run([rerun_exe(), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr
     paths = {ch.entity_path for ch in RrdReader(str(rrd)).stream()}
-    assert {rrlog.euler_path("roll", rrlog.TRUE), rrlog.euler_path("roll", rrlog.CMD)} <= paths
+    assert {rn.euler_path("roll", rn.TRUE), rn.euler_path("roll", rn.CMD)} <= paths
 
 
 def test_demo_viewer_without_a_display_records_to_its_file_and_ctrl_c_merges_it(tmp_path: Path, started, procs) -> None:
@@ -175,7 +176,7 @@ def test_watch_rerun_without_a_display_says_so_or_records_to_the_file(tmp_path: 
     assert code == 0 and "Traceback" not in w.text(), (code, w.text())
     res = subprocess.run([rerun_exe(), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stdout + res.stderr
-    assert rrlog.euler_path("roll", rrlog.MAV) in {ch.entity_path for ch in RrdReader(str(rrd)).stream()}
+    assert rn.euler_path("roll", rn.MAV) in {ch.entity_path for ch in RrdReader(str(rrd)).stream()}
 
 
 @pytest.fixture
@@ -199,7 +200,7 @@ def test_a_viewer_killed_mid_run_is_dropped_in_one_line_and_the_file_goes_on(tmp
     # GIVEN a stream to a file and to a live viewer, as a process of a run with --viewer opens it
     server, url = grpc_server
     path = tmp_path / "run.plant.rrd"
-    rec = rrlog.open_stream("live-1", path, url, footer=False)
+    rec = rrstream.open_stream("live-1", path, url, footer=False)
     assert rec is not None
     n, rows, worst = 60, 400, 0.0
     for i in range(n):
@@ -207,7 +208,7 @@ def test_a_viewer_killed_mid_run_is_dropped_in_one_line_and_the_file_goes_on(tmp
         rec.send_columns("/a", indexes=[rr.TimeColumn("t", duration=t)],
                          columns=rr.Scalars.columns(scalars=np.full((rows, 4), float(i))))
         t0 = time.monotonic()
-        rec.flush(timeout_sec=rrlog.FLUSH_TIMEOUT_S)           # as a batch of the lockstep waits for the sinks
+        rec.flush(timeout_sec=rrstream.FLUSH_TIMEOUT_S)           # as a batch of the lockstep waits for the sinks
         worst = max(worst, time.monotonic() - t0)
         if i == 20:
             # WHEN the viewer goes away mid-run (its window closed, its process killed)
@@ -217,7 +218,7 @@ def test_a_viewer_killed_mid_run_is_dropped_in_one_line_and_the_file_goes_on(tmp
     rec.disconnect()
     # THEN no flush raised or held the caller for more than about one FLUSH_TIMEOUT_S, one line said it, and
     # the file has every row
-    assert worst < rrlog.FLUSH_TIMEOUT_S + 0.5, worst
+    assert worst < rrstream.FLUSH_TIMEOUT_S + 0.5, worst
     err = capfd.readouterr().err
     said = [s for s in err.splitlines() if "stopped answering" in s]
     assert len(said) == 1 and url in said[0] and "recording to the file only" in said[0], err

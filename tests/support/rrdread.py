@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from rerun.chunk import RrdReader
 
-from plant.runtime.recording import TIMELINE
+from plant.runtime import rrnames as rn
 
 
 @dataclass
@@ -28,12 +28,12 @@ def read_rows(path: str | Path) -> tuple[dict[str, EntityRows], set[str], list]:
         if ch.is_static:
             static.add(ch.entity_path)
             continue
-        if TIMELINE not in ch.timeline_names:
+        if rn.TIMELINE not in ch.timeline_names:
             continue
         rb = ch.to_record_batch()
         ts, cols = acc.setdefault(ch.entity_path, ([], {}))
         before, n = len(ts), rb.num_rows
-        ts.extend(rb.column(TIMELINE).cast("int64").to_pylist())          # duration[ns]
+        ts.extend(rb.column(rn.TIMELINE).cast("int64").to_pylist())          # duration[ns]
         names = [k for k in rb.schema.names if ":" in k]                   # components, e.g. Scalars:scalars
         for k in names:
             cols.setdefault(k, [None] * before).extend(rb.column(k).to_pylist())

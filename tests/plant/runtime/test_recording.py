@@ -18,6 +18,7 @@ from states import random_states
 
 from plant.dynamics import DT_US
 from plant.runtime import recording as rrlog
+from plant.runtime import rrnames as rn
 from plant.sim.record import TruthLogger
 
 RERUN = str(Path(sys.executable).with_name("rerun"))
@@ -125,7 +126,7 @@ def test_signal_leaves_a_complete_recording(tmp_path: Path, procs, sig) -> None:
     assert out.returncode == 0, out.stdout + out.stderr
     n, sent = (int(v) for v in count.read_text().split())
     rows, _, _ = read_rows(rrd)
-    t_ns = rows[rrlog.euler_path("roll", rrlog.TRUE)].t_ns
+    t_ns = rows[rn.euler_path("roll", rn.TRUE)].t_ns
     assert n > 0
     assert sent in (n, n + 1)          # the signal may land between log_step and the child's count
     assert np.array_equal(t_ns, np.arange(sent) * DT_US * 1000)
@@ -137,7 +138,7 @@ def test_sigkill_leaves_a_readable_recording_up_to_the_last_flush(tmp_path: Path
     procs.kill9(p)
     # no footer after kill -9, but rerun's reader streams every chunk that reached the file
     n = sum(ch.num_rows for ch in RrdReader(str(rrd)).stream()
-            if ch.entity_path == rrlog.euler_path("roll", rrlog.TRUE) and not ch.is_static)
+            if ch.entity_path == rn.euler_path("roll", rn.TRUE) and not ch.is_static)
     assert n > 0 and n % 50 == 0
 
 

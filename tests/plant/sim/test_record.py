@@ -13,6 +13,7 @@ from states import random_states
 
 from plant.dynamics import DT_US, arm_points
 from plant.runtime import recording as rrlog
+from plant.runtime import rrnames as rn
 from plant.sim.record import TruthLogger, truth_series
 from plant.state import Layout, initial_state
 
@@ -46,25 +47,25 @@ def test_truth_full_rate_rows_timeline_and_values(tmp_path: Path, model, rng) ->
         assert np.array_equal(rows[p].t_ns, t_ns), p
     lay = Layout(model.n_links)
     gold = np.array([mav_euler_deg(X[k, lay.quat]) for k in range(K)])
-    for i, a in enumerate(rrlog.EULER_AXES):
-        got = scalars(rows[rrlog.euler_path(a, rrlog.TRUE)])[:, 0]
+    for i, a in enumerate(rn.EULER_AXES):
+        got = scalars(rows[rn.euler_path(a, rn.TRUE)])[:, 0]
         err = np.abs(got - gold[:, i])
         if a != "pitch":
             err = np.minimum(err, 360.0 - err)          # +-180 deg are one angle
         assert np.max(err) < 1e-6, a
     P = np.array([1.0, -1.0, -1.0])
-    for i, a in enumerate(rrlog.RATE_AXES):
-        got = scalars(rows[rrlog.rate_path(a, rrlog.TRUE)])[:, 0]
+    for i, a in enumerate(rn.RATE_AXES):
+        got = scalars(rows[rn.rate_path(a, rn.TRUE)])[:, 0]
         assert np.allclose(got, np.degrees(X[:, lay.w_B][:, i] * P[i]), rtol=0, atol=1e-9)
-    for i, a in enumerate(rrlog.MOMENT_AXES):
-        got = scalars(rows[rrlog.delta_path(a, rrlog.TRUE)])[:, 0]
+    for i, a in enumerate(rn.MOMENT_AXES):
+        got = scalars(rows[rn.delta_path(a, rn.TRUE)])[:, 0]
         assert np.array_equal(got, D[:, i] * P[i])
-    assert np.array_equal(scalars(rows[f"{rrlog.ROTORS_PLOT}/true"]), X[:, lay.omega])
-    assert np.array_equal(scalars(rows[f"{rrlog.TORQUES_PLOT}/true"]), X[:, lay.tau])
+    assert np.array_equal(scalars(rows[f"{rn.ROTORS_PLOT}/true"]), X[:, lay.omega])
+    assert np.array_equal(scalars(rows[f"{rn.TORQUES_PLOT}/true"]), X[:, lay.tau])
     for i in range(model.n_links):
-        got = scalars(rows[rrlog.joint_path(i, rrlog.TRUE)])[:, 0]
+        got = scalars(rows[rn.joint_path(i, rn.TRUE)])[:, 0]
         assert np.allclose(got, np.degrees(X[:, lay.q][:, i]), rtol=0, atol=1e-12)
-    assert {rrlog.WORLD, rrlog.GROUND, rrlog.BODY, rrlog.ROTORS} <= static
+    assert {rn.WORLD, rn.GROUND, rn.BODY, rn.ROTORS} <= static
 
 
 def _R_to_thesis_quat(R: np.ndarray) -> np.ndarray:
@@ -90,7 +91,7 @@ def test_logged_angles_pinned_to_the_aerospace_convention(tmp_path: Path, model,
     record_truth(path, model, x[None, :])
     rows, _, _ = read_rows(path)
     # THEN the viewer shows roll right-wing-down +, pitch nose-up +, yaw clockwise +, in degrees
-    got = [scalars(rows[rrlog.euler_path(a, rrlog.TRUE)])[0, 0] for a in rrlog.EULER_AXES]
+    got = [scalars(rows[rn.euler_path(a, rn.TRUE)])[0, 0] for a in rn.EULER_AXES]
     assert np.allclose(got, expect, atol=0.01), (what, got)
 
 
@@ -106,19 +107,19 @@ def test_scene_is_decimated_and_in_ned(tmp_path: Path, model, rng) -> None:
     lay = Layout(model.n_links)
     # THEN the vehicle, trail and arm are logged at 25 Hz of sim time (every 16th step), positions in NED
     ks = np.arange(0, K, 16)
-    veh = rows[rrlog.VEHICLE]
+    veh = rows[rn.VEHICLE]
     assert np.array_equal(veh.t_ns, ks * DT_US * 1000)
     tr = np.array([v[0] for v in veh.columns["Transform3D:translation"]])
     assert np.allclose(tr, X[ks][:, lay.p_W] * [1, -1, -1], atol=1e-5)
     quat_xyzw = np.array([v[0] for v in veh.columns["Transform3D:quaternion"]])
     qt = X[ks][:, lay.quat]
     assert np.allclose(quat_xyzw, np.column_stack([qt[:, 1], -qt[:, 2], -qt[:, 3], qt[:, 0]]), atol=1e-6)
-    assert rows[rrlog.TRAIL].t_ns.size == ks.size
-    strips = rows[rrlog.ARM].columns["LineStrips3D:strips"]
+    assert rows[rn.TRAIL].t_ns.size == ks.size
+    strips = rows[rn.ARM].columns["LineStrips3D:strips"]
     for j, k in enumerate(ks):
         assert np.allclose(np.array(strips[j][0]), arm_points(model, X[k, lay.q]) * [1, -1, -1], atol=1e-6)
     # and the payload appears while held, is cleared at release
-    pay = rows[rrlog.PAYLOAD]
+    pay = rows[rn.PAYLOAD]
     shown = [p is not None for p in pay.columns["Points3D:positions"]]
     t_shown = pay.t_ns[shown] // (DT_US * 1000)
     assert t_shown.min() >= 100 and t_shown.max() < 260
@@ -141,19 +142,19 @@ def test_realism_logs_the_wind_and_the_rates_the_fcu_receives(tmp_path: Path, mo
     rows, static, _ = read_rows(path)
     # THEN each rate panel has the received rates (deg/s, FRD as given) beside the truth, and the wind panel the wind
     t_ns = np.arange(K, dtype=np.int64) * DT_US * 1000
-    for i, a in enumerate(rrlog.RATE_AXES):
-        got = rows[rrlog.rate_path(a, rrlog.MEAS)]
+    for i, a in enumerate(rn.RATE_AXES):
+        got = rows[rn.rate_path(a, rn.MEAS)]
         assert np.array_equal(got.t_ns, t_ns) and np.allclose(scalars(got)[:, 0], np.degrees(G[:, i]), atol=1e-9)
-    wind = rows[f"{rrlog.WIND_PLOT}/{rrlog.TRUE}"]
+    wind = rows[f"{rn.WIND_PLOT}/{rn.TRUE}"]
     assert np.array_equal(wind.t_ns, t_ns) and np.allclose(scalars(wind), W, atol=1e-12)
     # AND the 3D view has the wind arrow at the vehicle at the scene's rate, styled once
-    assert rrlog.WIND_ARROW in rows and rrlog.WIND_ARROW in static
-    assert 0 < rows[rrlog.WIND_ARROW].t_ns.size < K
+    assert rn.WIND_ARROW in rows and rn.WIND_ARROW in static
+    assert 0 < rows[rn.WIND_ARROW].t_ns.size < K
 
 
 def test_realism_off_logs_nothing_more(tmp_path: Path, model, rng) -> None:
     path = tmp_path / "truth.rrd"
     record_truth(path, model, random_states(model, rng, 50))
     rows, static, _ = read_rows(path)
-    assert not any(p.endswith("/" + rrlog.MEAS) or p.startswith(rrlog.WIND_PLOT) for p in rows)
-    assert rrlog.WIND_ARROW not in rows and rrlog.WIND_ARROW not in static
+    assert not any(p.endswith("/" + rn.MEAS) or p.startswith(rn.WIND_PLOT) for p in rows)
+    assert rn.WIND_ARROW not in rows and rn.WIND_ARROW not in static
