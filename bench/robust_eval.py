@@ -11,9 +11,9 @@ Every flight is a scenario file (plant/scenario_files/FORMAT.md): a shipped one 
 (`FILES`: pay05, pay05-0, yaw30, dstep-2; `with_rotor_lag`: a shipped file with
 vehicle.rotor_time_constant_scale; `mc_flight`: goal 6's random flights), flown for the file's duration.
 
-A flight loses control (`lost`) when its tilt error - the angle between the commanded body z axis (from the
-filtered command the loops track) and the actual one - stays above 30 deg for more than 1 s, the tilt passes
-60 deg, the body touches the ground, or a value goes non-finite.
+A flight loses control by `gcs.scoring.lost`, the one definition (through `RunResult.metrics`); `--noise` flies
+the plant's own sensor errors (`plant.realism`), `--mc` goal 6's random flights (until scenario files can turn
+realism on, when it moves to `gcs sweep`).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import multiprocessing as mp
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -38,20 +38,15 @@ cache.setup()                     # before numba is imported: the kernels' on-di
 from fcu import controller as ctl  # noqa: E402
 from fcu import kernels as K  # noqa: E402
 from fcu import scenarios as fscen  # noqa: E402
-from fcu.layouts import DIAG, D  # noqa: E402
+from fcu.layouts import DIAG  # noqa: E402
 from fcu.params import gains_from_params  # noqa: E402
 from gcs import sim  # noqa: E402
 from plant import scenario_file as sf  # noqa: E402
-from plant.dynamics import DT_US, Plant  # noqa: E402
-from plant.frames import euler_from_quat  # noqa: E402
 from plant.hil import contract as hil  # noqa: E402
 from plant.model import default_model  # noqa: E402
-from plant.state import Layout, initial_state  # noqa: E402
-
-DT = DT_US * 1e-6
-TILT_LOST_DEG, TILT_LOST_S, TILT_MAX_DEG = 30.0, 1.0, 60.0
-GEAR_H = default_model().gear_h   # m: the base's height on the ground
-
+from plant.realism.config import Realism  # noqa: E402
+from plant.realism.noise import NoiseParams  # noqa: E402
+from plant.state import initial_state  # noqa: E402
 
 # --- flights beyond the shipped scenarios: scenario files (plant/scenario_files/FORMAT.md) ---------------------
 
@@ -68,7 +63,6 @@ def with_rotor_lag(name: str, tau_scale: float) -> str:
 @dataclass(frozen=True)
 class Flight:
     """One flight of the evaluation: the shipped scenario named key, or the scenario file `toml` (its text)."""
-
     key: str
     toml: str = ""
 
@@ -85,161 +79,35 @@ def flyable(f: Flight) -> str | sf.Scenario:
     return _resolved(f.toml, f.key) if f.toml else f.key
 
 
-@dataclass(frozen=True)
-class Noise:
-    """Sensor errors of the fcu's measurement (a stand-in until the plant has its own sensor models).
-
-    The PX4-SITL Gazebo IMU numbers (iris.sdf): gyro white noise N / sqrt(dt) per sample, a turn-on bias and a
-    first-order Gauss-Markov bias; an attitude-estimate error q_meas = q (x) exp(e) with a white part and a
-    Gauss-Markov part (0.2, 0.2, 0.5 deg, 20 s). Seeded: the same seed gives the same errors to every controller.
-    """
-
-    seed: int = 1
-    gyro_density: float = 0.00018665          # rad/s/sqrt(Hz)
-    gyro_on_sigma: float = 0.0087             # rad/s
-    gyro_rw: float = 3.8785e-05               # rad/s^2/sqrt(Hz), 1000 s correlation
-    att_white_deg: float = 0.02
-    att_gm_deg: tuple[float, float, float] = (0.2, 0.2, 0.5)
-    att_tau: float = 20.0
-    scale: float = 1.0                        # all of it times this
+def noise(scale: float = 1.0) -> Realism:
+    """The plant's sensor errors alone (`plant.realism.noise`: PX4-SITL Gazebo's IMU and an attitude estimate's
+    errors), every error `scale` times its default; no drag, no wind."""
+    p = NoiseParams()
+    keep = {n for n in p.__dataclass_fields__ if "correlation_time" in n or n.endswith("_rate")}
+    scaled = {n: getattr(p, n) if n in keep else tuple(scale * v for v in getattr(p, n))
+              if isinstance(getattr(p, n), tuple) else scale * getattr(p, n) for n in p.__dataclass_fields__}
+    return Realism(enabled=True, drag=False, wind=False, noise=True, noise_params=NoiseParams(**scaled))
 
 
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-
-
-def _exp(v: np.ndarray) -> np.ndarray:
-    a = float(np.linalg.norm(v))
-    if a < 1e-15:
-        return np.array([1.0, 0.5 * v[0], 0.5 * v[1], 0.5 * v[2]])
-    return np.concatenate(([math.cos(a / 2)], math.sin(a / 2) * v / a))
-
-
-def fly_noisy(scenario: str | sf.Scenario, controller: str, params: dict, noise: Noise) -> sim.RunResult:
-    """`gcs.sim.run`'s loop with sensor errors added to the measurement the fcu gets (traces as sim.run's)."""
-    fs, ps = sim.flight(scenario)
-    duration = fs.duration_s
-    gains = gains_from_params({**fs.params(controller), **(params or {})})
-    model = ps.model()
-    nominal = ctl.default_nominal()
-    n = model.n_links
-    lay = Layout(n)
-    steps = int(round(duration * 1e6 / DT_US))
-    plant = Plant(model, ps.delta, ground=True)
-    rng = np.random.default_rng(noise.seed)
-    dt = DT_US * 1e-6
-    k = noise.scale
-    g_on = k * rng.normal(0.0, noise.gyro_on_sigma, 3)
-    sb = k * noise.gyro_rw * math.sqrt(1000.0 / 2.0)
-    g_b = rng.normal(0.0, sb, 3)
-    phi_g = math.exp(-dt / 1000.0)
-    sa = k * np.radians(np.asarray(noise.att_gm_deg))
-    a_b = rng.normal(0.0, 1.0, 3) * sa
-    phi_a = math.exp(-dt / noise.att_tau)
-    x = ps.initial_state(model)
-    cs = ctl.initial_state(n)
-    T = np.arange(steps, dtype=np.int64) * DT_US
-    X = np.full((steps, lay.size), np.nan)
-    E = np.full((steps, 3), np.nan)
-    EC = np.full((steps, 3), np.nan)
-    QC = np.full((steps, n), np.nan)
-    OM = np.full((steps, 4), np.nan)
-    DG = np.zeros((steps, DIAG.size()))
-    contact = 0
-    for i in range(steps):
-        t_us = int(T[i])
-        X[i] = x
-        E[i] = euler_from_quat(x[lay.quat])
-        m = hil.measure(x, t_us, n)
-        w_err = k * noise.gyro_density / math.sqrt(dt) * rng.standard_normal(3) + g_on + g_b
-        a_err = k * math.radians(noise.att_white_deg) * rng.standard_normal(3) + a_b
-        g_b = phi_g * g_b + sb * math.sqrt(1.0 - phi_g ** 2) * rng.standard_normal(3)
-        a_b = phi_a * a_b + sa * math.sqrt(1.0 - phi_a ** 2) * rng.standard_normal(3)
-        q_meas = _quat_mul(x[lay.quat], _exp(a_err))
-        w_meas = x[lay.w_B] + w_err
-        rates = hil.vec_to_mav(w_meas).astype(np.float32)
-        m = m._replace(quat=hil.quat_to_mav(q_meas).astype(np.float32), rates=rates, gyro=rates)
-        target = fs.target(t_us)
-        EC[i] = target.euler
-        cs, out, diag, controls, _ = ctl.wire_step(cs, gains, m, target, True, nominal)
-        wc, tc, grip = hil.decode_controls(controls, n)
-        res = plant.step(x, wc, tc, t_us, ps.payload_inertia(model, t_us, grip))
-        x = res.x
-        DG[i] = diag.x
-        QC[i] = target.q
-        OM[i] = wc
-        contact += res.contact
-        if not np.all(np.isfinite(x)):
-            break
-
-    def v3(j: int) -> np.ndarray:
-        return DG[:, j:j + 3].copy()
-    counts = {"sat_rotor": int(DG[:, D.SAT_ROTOR].sum()), "fallback_steps": int(DG[:, D.FALLBACK].sum()),
-              "contact_steps": int(contact)}
-    global LAST_DIAG
-    LAST_DIAG = DG
-    return sim.RunResult(scenario=fs.name, controller=controller, params=dict(gains.values), seed=gains.seed,
-                         gamma=None, time_us=T, x=X, euler=E, euler_cmd=EC, euler_cmd_filtered=v3(D.EULER_C),
-                         q_cmd=QC, omega_c=OM, tau_c=np.zeros((steps, n)),
-                         sigma1=v3(D.SIGMA1), sigma2=v3(D.SIGMA2), nn_delta=v3(D.NN_DELTA),
-                         W_norm=DG[:, D.W_NORM].copy(), V_norm=DG[:, D.V_NORM].copy(), counts=counts,
-                         fallback_reason=DG[:, D.FALLBACK_REASON].astype(np.int8))
-
-
-LAST_DIAG: np.ndarray | None = None   # the diagnostics of the last noisy flight
-NOISE: Noise | None = None          # set by --noise: every flight of the run gets these sensor errors
+NOISE: tuple[Realism, int] | None = None   # set by --noise: every flight gets these sensor errors, this seed
 
 
 def fly(f: Flight, controller: str, params: dict | None = None) -> sim.RunResult:
-    """Fly one flight in-process, for its file's duration (with the sensor errors of NOISE, if set)."""
+    """Fly one flight in-process (`gcs.sim.run`), for its file's duration (with NOISE's sensor errors, if set)."""
     p = dict(params or {}) if controller == "robust" else {}
     if NOISE is not None:
-        return fly_noisy(flyable(f), controller, p, NOISE)
+        return sim.run(flyable(f), controller, None, p, realism=NOISE[0], realism_seed=NOISE[1])
     return sim.run(flyable(f), controller, None, p)
-
-
-def body_z(euler: np.ndarray) -> np.ndarray:
-    """World coordinates of the body z axis for rows of 3-2-1 Euler angles (thesis frame)."""
-    f, t, p = euler[:, 0], euler[:, 1], euler[:, 2]
-    return np.stack([np.cos(f) * np.sin(t) * np.cos(p) + np.sin(f) * np.sin(p),
-                     np.cos(f) * np.sin(t) * np.sin(p) - np.sin(f) * np.cos(p),
-                     np.cos(f) * np.cos(t)], axis=1)
-
-
-def lost(r: sim.RunResult) -> tuple[bool, str]:
-    """Whether the flight lost control (module docstring), and why."""
-    lay = Layout(r.q_cmd.shape[1])
-    if not np.all(np.isfinite(r.x)):
-        return True, "non-finite"
-    if r.counts.get("contact_steps", 0) > 0 or np.any(r.x[:, lay.p_W][:, 2] <= GEAR_H + 1e-9):
-        return True, "ground"
-    z = body_z(r.euler)
-    zc = body_z(r.euler_cmd_filtered)
-    err = np.degrees(np.arccos(np.clip(np.sum(z * zc, axis=1), -1.0, 1.0)))
-    tilt = np.degrees(np.arccos(np.clip(z[:, 2], -1.0, 1.0)))
-    if np.any(tilt > TILT_MAX_DEG):
-        return True, f"tilt {tilt.max():.0f} deg"
-    above = err > TILT_LOST_DEG
-    run = 0
-    for a in above:
-        run = run + 1 if a else 0
-        if run * DT > TILT_LOST_S:
-            return True, "tilt error > 30 deg for 1 s"
-    return False, ""
 
 
 def score(r: sim.RunResult) -> dict:
     """The numbers the goals look at."""
-    m = r.metrics()
+    m = r.metrics()                        # gcs.scoring's: the RMS and lost, the one definition
     e = np.degrees(r.err)
     nrm = np.linalg.norm(e, axis=1)
     t = r.time_us * 1e-6
     out = {"rms": float(m["rms_deg"]) if np.isfinite(m["rms_deg"]) else math.inf, "max": float(np.nanmax(nrm))}
-    is_lost, why = lost(r)
-    out["lost"], out["why"] = is_lost, why
+    out["lost"], out["why"] = bool(m["lost"]), m["lost_why"] or ""
     last = t >= t[-1] - 5.0 + 1e-9
     out["rms_last5"] = float(np.sqrt(np.nanmean(nrm[last] ** 2)))
     w = (t >= 14.0) & (t < 24.0)
@@ -277,8 +145,7 @@ def _job(args: tuple) -> tuple[str, str, dict]:
 
 
 def _pool(jobs: int) -> ProcessPoolExecutor:
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
-    return ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
+    return ProcessPoolExecutor(jobs, mp.get_context("fork" if "fork" in mp.get_all_start_methods() else None))
 
 
 def run_goals(params: dict, controllers: tuple[str, ...] = ("baseline", "adaptive", "robust"), jobs: int = 2,
@@ -385,7 +252,7 @@ def _mc_job(args: tuple) -> dict:
     sm, params = args
     out = dict(sm)
     if NOISE is not None:                 # each random flight its own sensor errors (the same for both controllers)
-        NOISE = replace(NOISE, seed=100003 * NOISE.seed + sm["i"])
+        NOISE = (NOISE[0], 100003 * NOISE[1] + sm["i"])
     for c in ("baseline", "robust"):
         _, _, sc = _job((mc_flight(sm), c, params))
         out[c] = {"rms": sc["rms"], "lost": sc["lost"], "why": sc["why"]}
@@ -415,34 +282,14 @@ def summarise_mc(rows: list[dict]) -> dict:
 # --- goal 7: timing -------------------------------------------------------------------------------------------
 
 def timing(calls: int = 20000, params: dict | None = None) -> dict:
-    """Mean µs per control_kernel call, thesis NN (case 5) vs robust, same state and measurement (best of 5)."""
+    """Mean µs per control_kernel call, thesis NN (case 5) vs robust, same state and measurement (best of 5), from
+    Python and inside compiled code (a numba loop over the kernel: no Python call overhead)."""
+    from numba import njit
     model = default_model()
     fs = fscen.get("5")
-    nom = ctl.default_nominal()
-    args = nom.kernel_args()
-    x = initial_state(model)
-    meas = hil.measure(x, 0, model.n_links).core_vector()
+    args = ctl.default_nominal().kernel_args()
+    meas = hil.measure(initial_state(model), 0, model.n_links).core_vector()
     tgt = fs.target(1000).vector
-    res = {}
-    for name, p in (("adaptive", fs.params("adaptive")), ("robust", {**fs.params("robust"), **(params or {})})):
-        g = gains_from_params(p)
-        s = ctl.initial_state().x
-        s_out = np.empty_like(s)
-        out = np.empty(6)
-        diag = np.empty(DIAG.size())
-        for _ in range(50):                 # leave the start-up branches
-            K.control_kernel(g.packed, g.V0, *args, s, meas, tgt, True, s_out, out, diag)
-            s = s_out.copy()
-        best = math.inf
-        for _ in range(5):
-            t = time.perf_counter()
-            for _ in range(calls):
-                K.control_kernel(g.packed, g.V0, *args, s, meas, tgt, True, s_out, out, diag)
-            best = min(best, (time.perf_counter() - t) / calls * 1e6)
-        res[name] = best
-    res["ratio"] = res["robust"] / res["adaptive"]
-    # the same inside compiled code (no Python call overhead): a numba loop over the kernel
-    from numba import njit
 
     @njit
     def loop(G, V0, I6, R0, p, rotor, tau_max, I0, I0inv, m_total, grav, dt, s, meas, tgt, s_out, out, diag, n):
@@ -450,22 +297,27 @@ def timing(calls: int = 20000, params: dict | None = None) -> dict:
             K.control_kernel(G, V0, I6, R0, p, rotor, tau_max, I0, I0inv, m_total, grav, dt, s, meas, tgt, True,
                              s_out, out, diag)
 
+    def python_loop(*a: object) -> None:        # a: the kernel's arguments before `True`, s_out, out, diag, n
+        for _ in range(a[-1]):
+            K.control_kernel(*a[:-4], True, *a[-4:-1])
+
+    res = {}
     for name, p in (("adaptive", fs.params("adaptive")), ("robust", {**fs.params("robust"), **(params or {})})):
         g = gains_from_params(p)
         s = ctl.initial_state().x
-        s_out = np.empty_like(s)
-        out = np.empty(6)
-        diag = np.empty(DIAG.size())
-        for _ in range(50):
+        s_out, out, diag = np.empty_like(s), np.empty(6), np.empty(DIAG.size())
+        for _ in range(50):                 # leave the start-up branches
             K.control_kernel(g.packed, g.V0, *args, s, meas, tgt, True, s_out, out, diag)
             s = s_out.copy()
         loop(g.packed, g.V0, *args, s, meas, tgt, s_out, out, diag, 10)
-        best = math.inf
-        for _ in range(5):
-            t = time.perf_counter()
-            loop(g.packed, g.V0, *args, s, meas, tgt, s_out, out, diag, calls)
-            best = min(best, (time.perf_counter() - t) / calls * 1e6)
-        res[name + "_compiled"] = best
+        for suffix, run in (("", python_loop), ("_compiled", loop)):
+            best = math.inf
+            for _ in range(5):
+                t = time.perf_counter()
+                run(g.packed, g.V0, *args, s, meas, tgt, s_out, out, diag, calls)
+                best = min(best, (time.perf_counter() - t) / calls * 1e6)
+            res[name + suffix] = best
+    res["ratio"] = res["robust"] / res["adaptive"]
     res["ratio_compiled"] = res["robust_compiled"] / res["adaptive_compiled"]
     return res
 
@@ -529,14 +381,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--params", default="{}", help="JSON parameter overrides for the robust law")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--ref", default=None, help="JSON cache of the baseline and NN results (written if absent)")
-    ap.add_argument("--noise", type=int, default=None, help="add sensor errors (Noise) with this seed")
+    ap.add_argument("--noise", type=int, default=None, help="add the plant's sensor errors, with this seed")
     ap.add_argument("--ablate", action="store_true", help="fly the ablation table (each mechanism off)")
     ap.add_argument("--noise-scale", type=float, default=1.0)
     a = ap.parse_args(argv)
     params = json.loads(a.params)
     global NOISE
     if a.noise is not None:
-        NOISE = Noise(seed=a.noise, scale=a.noise_scale)
+        NOISE = (noise(a.noise_scale), a.noise)
     ok = True
     if a.goals:
         only = a.only.split(",") if a.only else None
