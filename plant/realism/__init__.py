@@ -2,7 +2,8 @@
 
 Every random number is a deterministic function of (seed, stream, counter) (`plant.realism.rng`), so the lockstep
 MAVLink path and the in-process path draw the same numbers to the bit. `plant.realism.config` holds the one
-parameter dataclass (`Realism`), its packing to the float64 vector the kernels read, and the combined state.
+parameter dataclass (`Realism`), its packing to the float64 vector the kernels read, and the combined state;
+`plant.realism.options` turns the plant's command-line flags into a `Realism`.
 
 Where each part enters the plant step (k = t_us // 2500, p = config.pack(realism), s = config.initial_state(seed,
 p)); the plant's `plant.sim.lockstep` (`measure_kernel`, `lockstep_kernel`, `PlantCore`) and

@@ -7,7 +7,8 @@ import json
 import numpy as np
 
 from gcs import sim
-from plant.process.cli import build_parser, realism_from_args
+from plant.process.cli import build_parser
+from plant.realism.options import realism_from_args
 from plant.sim.trajectory import read_trajectory
 
 DURATION_S = 8.0

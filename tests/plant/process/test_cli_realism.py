@@ -6,9 +6,10 @@ import math
 
 import pytest
 
-from plant.process.cli import build_parser, describe_realism, realism_from_args
+from plant.process.cli import build_parser
 from plant.realism import faults, wind
 from plant.realism.config import Realism
+from plant.realism.options import describe_realism, realism_from_args
 
 
 def realism(*argv: str, scenario: str | None = None) -> Realism:
