@@ -1,2 +1,2 @@
-"""The `fcu` process: the shell (`cli`), its ground links and outbox (`ground_side`, `outbox`) and the MAVLink log
-it can write (`tlog`); its recording is `fcu.record`."""
+"""The `fcu` process: the shell (`cli`) and its command-line values (`options`), its ground links and outbox
+(`ground_side`, `outbox`) and the MAVLink log it can write (`tlog`); its recording is `fcu.record`."""

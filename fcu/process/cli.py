@@ -20,6 +20,7 @@ from fcu.ground.contract import API_PORT, API_REMOTE, GCS_PORT, GCS_REMOTE, Out
 from fcu.ground.core import Ground
 from fcu.ground.streams import Telemetry
 from fcu.params import gains_from_params
+from fcu.process import options
 from fcu.process.ground_side import GroundSide
 from fcu.process.tlog import TlogWriter
 from fcu.record import ControlLogger
@@ -89,24 +90,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _scenario_params(args: argparse.Namespace) -> tuple[scenarios.FlightScenario | None, dict[str, float]]:
-    """The scenario flown (--scenario, --sample) and the parameters it sets, or None and --controller's."""
-    if args.sample is not None and not args.scenario:
-        raise SystemExit("fcu: --sample K draws from a scenario file: give --scenario FILE too")
-    if not args.scenario:
-        return None, scenarios.controller_params(args.controller) if args.controller else {}
-    try:
-        sc = scenarios.load(args.scenario, args.sample)
-        return sc, sc.params(args.controller or sc.controllers[0])
-    except ValueError as exc:                       # a ScenarioError: one line naming the file and the key
-        raise SystemExit(f"fcu: --scenario: {exc}") from None
-
-
-def _addr(s: str) -> Address:
-    host, _, port = s.rpartition(":")
-    return host or "127.0.0.1", int(port)
-
-
 class FcuProcess:
     """The shell: HIL link to the plant, two ground links, the control core and the ground contract."""
 
@@ -115,7 +98,7 @@ class FcuProcess:
         self.args = args
         self.sysid = hil.system_id(n)
         self.model = default_model()
-        self.plant_addr = _addr(args.plant) if args.plant else ("127.0.0.1", hil.HIL_PORT + n)
+        self.plant_addr = options.address(args.plant) if args.plant else ("127.0.0.1", hil.HIL_PORT + n)
         self.ground = Ground(sysid=self.sysid, n_links=self.model.n_links, armed=not args.on_ground,
                              start_armed=not args.on_ground)
         self.scenario: scenarios.FlightScenario | None = None
@@ -164,7 +147,7 @@ class FcuProcess:
         self.paired: Address | None = None
         self.watch = PeerWatch(args.stall_ms * 1e-3)
         self._wrong_peer_said = False
-        self.pending: dict[int, dict[str, object]] = {}
+        self.frames = hilmsg.StepFrames()
         self.last_t: int | None = None
         self.last_answer = b""
         self.load = 0.0
@@ -177,7 +160,7 @@ class FcuProcess:
     def _set_scenario(self, args: argparse.Namespace) -> None:
         """--scenario / --controller: their parameters set at start-up (after --params); a scripted scenario refuses
         the ground commands that change state."""
-        self.scenario, overrides = _scenario_params(args)
+        self.scenario, overrides = options.scenario_params(args)
         for k, v in overrides.items():
             self.ground.params.set(k, v)
         self.ground.scenario_running = self.scenario is not None
@@ -226,30 +209,10 @@ class FcuProcess:
         if stall_s is not None:
             self.ground.hil_lost = False
             self._announce(f"plant back after {stall_s:.2f} s", mavlink2.MAV_SEVERITY_NOTICE, now)
-        if len(ours) == 3 and not self.pending:         # the usual datagram: one step's three frames, in order
-            a, b, c = ours
-            if (a.get_type() == "HIL_SENSOR" and b.get_type() == "HIL_STATE_QUATERNION"
-                    and c.get_type() == "DEBUG_FLOAT_ARRAY" and c.array_id == hilmsg.ARM_ARRAY_ID
-                    and a.time_usec == b.time_usec == c.time_usec):
-                self._on_step(int(a.time_usec), a, b, c, now, silence)
-                return
-        for m in ours:
-            kind = m.get_type()
-            if kind not in hilmsg.FRAME_TYPES:
-                continue
-            if kind == "DEBUG_FLOAT_ARRAY" and m.array_id != hilmsg.ARM_ARRAY_ID:
-                continue
-            t = int(m.time_usec)
-            slot = self.pending.setdefault(t, {})
-            slot[kind] = m
-            if len(slot) == 3:
-                del self.pending[t]
-                self._on_step(t, slot["HIL_SENSOR"], slot["HIL_STATE_QUATERNION"], slot["DEBUG_FLOAT_ARRAY"], now,
-                              silence)
-        if len(self.pending) > 8:
-            for t in sorted(self.pending)[:-8]:
-                del self.pending[t]
-                self.stats.rejected += 1
+        steps, dropped = self.frames.add(ours)
+        self.stats.rejected += dropped
+        for t, sensor, state, arm in steps:
+            self._on_step(t, sensor, state, arm, now, silence)
 
     def _on_step(self, t: int, sensor: Message, state: Message, arm: Message, now: float, silence: float) -> None:
         """The complete sensor set of step t (HIL_SENSOR, HIL_STATE_QUATERNION, DEBUG_FLOAT_ARRAY "ARM")."""

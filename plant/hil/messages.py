@@ -99,3 +99,44 @@ def decode_controls_msg(msg: Message) -> tuple[int, np.ndarray, bool]:
 def wants_reset(msg: Message) -> bool:
     """Whether a HIL_ACTUATOR_CONTROLS asks the plant to return to its start state (flags bit 1)."""
     return bool(int(msg.flags) & RESET_FLAG)
+
+
+class StepFrames:
+    """One step's three sensor frames put back together from the datagrams, whatever the order they arrive in.
+
+    A datagram usually carries one step's three frames in order (`add` hands that step on at once); otherwise each
+    frame waits in its step's slot until the other two arrive. At most KEEP incomplete steps wait; older ones are
+    dropped (a lost frame must not grow the table).
+    """
+
+    KEEP = 8
+
+    def __init__(self) -> None:
+        self.pending: dict[int, dict[str, Message]] = {}
+
+    def add(self, frames: list[Message]) -> tuple[list[tuple[int, Message, Message, Message]], int]:
+        """The steps these frames complete, in completion order, as (time_usec, HIL_SENSOR, HIL_STATE_QUATERNION,
+        DEBUG_FLOAT_ARRAY "ARM"), and how many incomplete steps were dropped. Frames of other types are skipped."""
+        if len(frames) == 3 and not self.pending:
+            a, b, c = frames
+            if (a.get_type() == "HIL_SENSOR" and b.get_type() == "HIL_STATE_QUATERNION"
+                    and c.get_type() == "DEBUG_FLOAT_ARRAY" and c.array_id == ARM_ARRAY_ID
+                    and a.time_usec == b.time_usec == c.time_usec):
+                return [(int(a.time_usec), a, b, c)], 0
+        done = []
+        for m in frames:
+            kind = m.get_type()
+            if kind not in FRAME_TYPES or (kind == "DEBUG_FLOAT_ARRAY" and m.array_id != ARM_ARRAY_ID):
+                continue
+            t = int(m.time_usec)
+            slot = self.pending.setdefault(t, {})
+            slot[kind] = m
+            if len(slot) == 3:
+                del self.pending[t]
+                done.append((t, slot["HIL_SENSOR"], slot["HIL_STATE_QUATERNION"], slot["DEBUG_FLOAT_ARRAY"]))
+        dropped = 0
+        if len(self.pending) > self.KEEP:
+            for t in sorted(self.pending)[:-self.KEEP]:
+                del self.pending[t]
+                dropped += 1
+        return done, dropped
