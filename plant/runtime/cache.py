@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import re
 from pathlib import Path
 
 _ROOT = Path(__file__).resolve().parents[2]
@@ -17,33 +16,75 @@ _PACKAGES = ("plant", "fcu", "gcs")
 #: What makes a module a kernel source: it defines a compiled function or a vector layout the kernels inline (plain
 #: substrings: a regular expression over every source costs ~10x more at every start).
 _KERNEL_MARKS = (b"\n@njit", b".enum(", b"IntEnum(")
-_THIS = Path("plant", "runtime", "cache.py")        # names the marks, defines no kernel
-#: A module-level import of one of the packages: `import a.b`, `from a.b import c, d` or `from a.b import (...)`.
-_IMPORT = re.compile(r"^(?:import\s+((?:plant|fcu|gcs)(?:\.\w+)*)"
-                     r"|from\s+((?:plant|fcu|gcs)(?:\.\w+)*)\s+import\s+(\([^)]*\)|[^\n]*))", re.M)
+_THIS = os.path.join("plant", "runtime", "cache.py")     # names the marks, defines no kernel
+_IMPORT_STARTS = tuple(f"{kw} {pkg}".encode() for kw in ("import", "from") for pkg in _PACKAGES)   # + . or space
 
 
-def _module_files(root: Path) -> dict[str, Path]:
-    """Every module of the three packages under root, by dotted name."""
+def _module_files(root: Path) -> dict[str, str]:
+    """Every module of the three packages under root, by dotted name: its path relative to root."""
     out = {}
     for pkg in _PACKAGES:
-        for p in sorted((root / pkg).rglob("*.py")):
-            rel = p.relative_to(root).with_suffix("").parts
-            out[".".join(rel[:-1] if rel[-1] == "__init__" else rel)] = p
+        for d, dirs, files in os.walk(os.path.join(root, pkg)):
+            dirs[:] = sorted(x for x in dirs if not x.startswith((".", "__")))
+            rel_dir = os.path.relpath(d, root)
+            for f in sorted(files):
+                if f.endswith(".py"):
+                    parts = rel_dir.split(os.sep) + ([] if f == "__init__.py" else [f[:-3]])
+                    out[".".join(parts)] = os.path.join(rel_dir, f)
     return out
 
 
-def _imported(text: bytes, known: dict[str, Path]) -> set[str]:
-    """The modules of `known` a source imports at module level (`from a import b`: a.b when it is a module)."""
+def _import_lines(text: bytes) -> list[str]:
+    """The unindented import statements of a source that name one of the packages, each on one line (found with
+    bytes.find: a line-by-line or regular-expression scan of every kernel source costs several times more)."""
+    text = b"\n" + text
+    out = []
+    for start in _IMPORT_STARTS:
+        i = text.find(b"\n" + start)
+        while i >= 0:
+            end = text.find(b"\n", i + 1)
+            end = len(text) if end < 0 else end
+            line = text[i + 1:end].decode().split("#")[0]
+            if "(" in line and ")" not in line:              # a parenthesised list over several lines
+                close = text.find(b")", end)
+                end = len(text) if close < 0 else close + 1
+                line = text[i + 1:end].decode()
+            out.append(" ".join(ln.split("#")[0] for ln in line.split("\n")))
+            i = text.find(b"\n" + start, end)
+    return out
+
+
+def _imported(text: bytes, known: dict[str, str]) -> set[str]:
+    """The modules of `known` a source imports at module level (unindented `import a.b`, `from a.b import c, d`
+    or `from a.b import (...)`; `from a import b`: a.b when it is a module)."""
     found = set()
-    for plain, base, names in _IMPORT.findall(text.decode()):
-        if plain:
-            found.add(plain)
+    for line in _import_lines(text):
+        words = line.replace("(", " ").replace(")", " ").split()
+        if words[0] == "import":
+            found.add(words[1])
             continue
-        for name in names.strip("()").replace("\n", " ").split(","):
-            sub = f"{base}.{name.split()[0]}" if name.split() else base
-            found.add(sub if sub in known else base)
+        for name in " ".join(words[3:]).split(","):
+            if name.split():
+                sub = f"{words[1]}.{name.split()[0]}"
+                found.add(sub if sub in known else words[1])
     return found & known.keys()
+
+
+def _kernel_texts(root: Path) -> dict[str, bytes]:
+    """The kernel sources (`kernel_sources`) and their bytes, by path relative to root."""
+    known = _module_files(root)
+    texts = {}
+    for m, rel in known.items():
+        with open(os.path.join(root, rel), "rb") as f:
+            texts[m] = f.read()
+    todo = [m for m, t in texts.items() if any(k in t for k in _KERNEL_MARKS) and known[m] != _THIS]
+    seen = set(todo)
+    while todo:
+        for dep in _imported(texts[todo.pop()], known):
+            if dep not in seen:
+                seen.add(dep)
+                todo.append(dep)
+    return {known[m]: texts[m] for m in sorted(seen, key=lambda m: known[m])}
 
 
 def kernel_sources(root: Path = _ROOT) -> tuple[str, ...]:
@@ -51,16 +92,7 @@ def kernel_sources(root: Path = _ROOT) -> tuple[str, ...]:
     the modules that define an njit function or a layout, and every module of the packages they import at module
     level, directly or not (numba re-checks only the file a cached function is defined in, so these are hashed
     together: an edit to any of them starts a fresh cache). Paths relative to root, sorted."""
-    known = _module_files(root)
-    texts = {m: p.read_bytes() for m, p in known.items()}
-    todo = [m for m, t in texts.items() if any(k in t for k in _KERNEL_MARKS) and known[m] != root / _THIS]
-    seen = set(todo)
-    while todo:
-        for dep in _imported(texts[todo.pop()], known):
-            if dep not in seen:
-                seen.add(dep)
-                todo.append(dep)
-    return tuple(sorted(str(known[m].relative_to(root)) for m in seen))
+    return tuple(_kernel_texts(root))
 
 
 #: rerun logs a warning for every footerless part file we write on purpose (gcs merges them), and an error per
@@ -73,7 +105,11 @@ def numba_cache_dir(sources: tuple[str, ...] | None = None) -> str:
     """numba's cache directory for this version of the kernels' sources (`kernel_sources()` unless given, paths
     relative to the repository or absolute): ~/.cache/quadarm/numba-<hash of them>."""
     h = hashlib.sha256()
-    for rel in kernel_sources() if sources is None else sources:
+    if sources is None:                        # the tree's kernel sources, hashed from the bytes the scan read
+        for text in _kernel_texts(_ROOT).values():
+            h.update(text)
+        sources = ()
+    for rel in sources:
         path = _ROOT / rel
         try:
             h.update(path.read_bytes())
