@@ -158,7 +158,7 @@ def watch(v: Vehicle, seconds: float, on_message: Callable[[object], None] | Non
 
 def run(args: argparse.Namespace) -> int:
     """`gcs watch`."""
-    from gcs.commands import connect
+    from gcs.client import connect
     seconds = math.inf if args.seconds is None else args.seconds
     if not (args.rerun or args.rrd or args.connect or args.web or args.viewer):
         with connect(args) as v:             # no rerun sink: rerun (seconds to import) is not imported at all

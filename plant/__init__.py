@@ -7,7 +7,8 @@
 | `realism` | plant realism: drag, wind and turbulence, sensor errors, rotor faults, their seeded random numbers |
 | `hil` | the HIL contract between plant and fcu: ids, ports, units, rounding, frames, messages, codec |
 | `runtime` | what both process shells use: UDP link, peer watchdog, stop and pacing, kernel cache, recording |
-| `process` | the `plant` process shell, its lockstep core, its recording and its trajectory file (`trajectory`) |
+| `sim` | the lockstep step without I/O (`PlantCore`), the trajectory file, the plant's recording: the shell and gcs use them |
+| `process` | the `plant` process shell |
 """  # noqa: E501
 
 __version__ = "0.1.0"

@@ -1,2 +1,1 @@
-"""The `plant` process: the lockstep shell (`cli`), its I/O-free step (`lockstep`), its recording (`record`) and
-its trajectory file (`trajectory`)."""
+"""The `plant` process: the lockstep shell (`cli`); its I/O-free step, trajectory file and recording: `plant.sim`."""
