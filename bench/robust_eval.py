@@ -1,18 +1,18 @@
 """Evaluation of the robust attitude law (CTL_MODE 1, `fcu.robust`) against the thesis' baseline and NN.
 
-Flies every flight of the issue's goals 1-5 in-process (`gcs.sim.run`) with baseline, adaptive (the thesis' NN)
-and robust, prints one table and checks each goal; `--mc N` runs goal 6 (N paired random flights, 2 workers);
-`--timing` times the control kernel alone (goal 7).
+Flies the named flights in-process (`gcs.sim.run`) with baseline, adaptive (the thesis' NN) and robust, prints one
+table and checks each criterion the robust law was built to meet (`check_goals`); `--mc N` flies N paired random
+flights (2 workers); `--timing` times the control kernel alone (robust at most 2x the thesis NN's cost).
 
 Run: `PYTHONPATH=. .venv/bin/python bench/robust_eval.py [--goals] [--mc 1000] [--timing] [--params JSON]`
 (`--noise SEED`: with sensor errors; `--ablate`: each mechanism off in turn).
 
 Every flight is a scenario file (plant/scenario_files/FORMAT.md): a shipped one by name, or one of bench/flights/
 (`FILES`: pay05, pay05-0, yaw30, dstep-2; `with_rotor_lag`: a shipped file with
-vehicle.rotor_time_constant_scale; `mc_flight`: goal 6's random flights), flown for the file's duration.
+vehicle.rotor_time_constant_scale; `mc_flight`: the paired random flights), flown for the file's duration.
 
 A flight loses control by `gcs.scoring.lost`, the one definition (through `RunResult.metrics`); `--noise` flies
-the plant's own sensor errors (`plant.realism`), `--mc` goal 6's random flights (until scenario files can turn
+the plant's own sensor errors (`plant.realism`), `--mc` the paired random flights (until scenario files can turn
 realism on, when it moves to `gcs sweep`).
 """
 
@@ -50,7 +50,7 @@ from plant.state import initial_state  # noqa: E402
 
 # --- flights beyond the shipped scenarios: scenario files (plant/scenario_files/FORMAT.md) ---------------------
 
-#: The issue's flights beyond the shipped scenarios (bench/flights/*.toml, which the tests fly too): key -> text.
+#: The named flights beyond the shipped scenarios (bench/flights/*.toml, which the tests fly too): key -> text.
 FLIGHTS = Path(__file__).resolve().parent / "flights"
 FILES: dict[str, str] = {p.stem: p.read_text() for p in sorted(FLIGHTS.glob("*.toml"))}
 
@@ -150,7 +150,7 @@ def _pool(jobs: int) -> ProcessPoolExecutor:
 
 def run_goals(params: dict, controllers: tuple[str, ...] = ("baseline", "adaptive", "robust"), jobs: int = 2,
               only: list[str] | None = None) -> dict:
-    """Every flight of goals 1-5 with each controller: {key: {controller: score}}."""
+    """Every named flight with each controller: {key: {controller: score}}."""
     fl = [f for f in flights() if only is None or f.key in only]
     plan = [(f, c, params) for f in fl for c in controllers]
     res: dict = {}
@@ -217,10 +217,10 @@ def print_table(res: dict) -> None:
         print(f"{k:>22} {row} {ratio}   " + "; ".join(notes))
 
 
-# --- goal 6: Monte Carlo --------------------------------------------------------------------------------------
+# --- Monte Carlo: paired random flights -----------------------------------------------------------------------
 
 def sample(i: int, seed: int = 2024) -> dict:
-    """The i-th random flight of goal 6 (independent streams per index)."""
+    """The i-th paired random flight (independent streams per index)."""
     rng = np.random.default_rng([seed, i])
     return {"i": i, "mass": float(rng.uniform(0.0, 0.5)), "t_grasp": float(rng.uniform(2.0, 10.0)),
             "hold": float(rng.uniform(3.0, 10.0)), "inertia": [float(v) for v in rng.uniform(0.7, 1.3, 3)],
@@ -279,7 +279,7 @@ def summarise_mc(rows: list[dict]) -> dict:
             "worst": sorted(rows, key=lambda r: -r["robust"]["rms"] / r["baseline"]["rms"])[:5]}
 
 
-# --- goal 7: timing -------------------------------------------------------------------------------------------
+# --- timing: the robust step's cost against the thesis NN's ---------------------------------------------------
 
 def timing(calls: int = 20000, params: dict | None = None) -> dict:
     """Mean µs per control_kernel call, thesis NN (case 5) vs robust, same state and measurement (best of 5), from

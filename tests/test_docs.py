@@ -14,6 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Written on sibling branches (the MAVSDK example and how a script waits); the README names them without a link.
 #: Empty this set once they are merged: the test then requires them like any other file.
 PENDING = {"docs/mavsdk.md"}
+#: Tests that build scratch source trees in a temporary folder: the paths they write are theirs, not the repository's.
+SCRATCH_TREES = {"tests/plant/runtime/test_cache.py", "tests/test_layers.py"}
 #: Where a repository path can start: the top-level folders, and `spec/` and `../shared/`, which the code used to cite
 #: (outside the repository, so every such citation fails).
 TOP = r"(?:\.\./shared/|\.ci/|docs/|spec/|plant/|fcu/|gcs/|bench/|tests/)"
@@ -94,7 +96,7 @@ def test_every_cited_file_and_anchor_exists() -> None:
     # GIVEN every .py and .md file of the repository (but this one, whose own examples cite missing files)
     missing = []
     for f in _files(".py", ".md"):
-        if f == Path(__file__).resolve():
+        if f == Path(__file__).resolve() or f.relative_to(ROOT).as_posix() in SCRATCH_TREES:
             continue
         for cited, target, anchor in citations(f):
             rel = target.resolve()
