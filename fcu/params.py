@@ -217,6 +217,22 @@ def f32_text(v: float) -> str:
     return repr(x)
 
 
+#: Units shown as nothing: a plain number, a switch, a mode.
+UNITLESS = ("-", "bool", "enum")
+
+
+def _deg(rad: float) -> str:
+    return f"{math.degrees(rad):.4g}°"
+
+
+def shown(p: ParamDef, value: float) -> str:
+    """A value as every command shows it: with its unit, and an angle in rad also in degrees (2.0943952 rad (120°))."""
+    text = f32_text(value)
+    if p.unit in UNITLESS:
+        return text
+    return f"{text} {p.unit}" + (f" ({_deg(value)})" if p.unit == "rad" else "")
+
+
 def defaults(float32: bool = True) -> dict[str, float]:
     """Every parameter at its default, float32-rounded as on the wire unless told otherwise."""
     return {p.name: (f32(p.default) if float32 else p.default) for p in PARAMS}
@@ -232,7 +248,11 @@ def check(p: ParamDef, value: float | str) -> float:
         raise ValueError(f"{p.name}: refused non-finite value {v!r}")
     v = f32(v)
     if not (f32(p.min) <= v <= f32(p.max)):
-        raise ValueError(f"{p.name}: {v:g} is out of range [{p.min:g}, {p.max:g}] {p.unit}")
+        span = f"[{p.min:g}, {p.max:g}]" + (f" {p.unit}" if p.unit not in UNITLESS else "")
+        if p.unit == "rad":
+            span += f" ({_deg(p.min)} to {_deg(p.max)})"
+        value = f"{v:g}" + (f" rad ({_deg(v)})" if p.unit == "rad" else "")
+        raise ValueError(f"{p.name}: {value} is out of range {span}")
     if p.unit == "bool" and v not in (0.0, 1.0):
         raise ValueError(f"{p.name}: a switch takes 0 or 1, got {v:g}")
     if p.name == "NN_SEED" and v != int(v):

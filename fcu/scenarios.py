@@ -23,7 +23,6 @@ cases, "demo" (the `gcs demo` profile as a ground tool sends it) and "free".
 
 from __future__ import annotations
 
-import difflib
 import functools
 import json
 import re
@@ -36,6 +35,7 @@ import numpy as np
 from fcu import params as fparams
 from fcu.target import Target
 from plant import scenario_file as sf
+from plant.suggest import did_you_mean
 
 THESIS_CONTROLLERS = ("baseline", "adaptive")       # the thesis' law (CTL_MODE 0), without and with the NN
 CONTROLLERS = (*THESIS_CONTROLLERS, "robust")         # robust: the robust law of `fcu.robust` (CTL_MODE 1)
@@ -103,17 +103,20 @@ class FlightScenario:
     def params(self, controller: str) -> dict[str, float]:
         """Parameter overrides this scenario flies `controller` with (on top of the defaults).
 
-        "robust" (the robust law, `fcu.robust`: CTL_MODE 1) flies any scenario, listed in its file or not.
+        Every controller of CONTROLLERS flies any scenario, listed in its file or not (one not listed with the
+        file's common [params]); the file's `controllers` are the ones flown when none is named.
         """
-        if controller not in self.controllers and controller != "robust":
-            raise ValueError(f"scenario {self.name} is flown with {', '.join(self.controllers)}, not {controller!r}")
+        if controller not in CONTROLLERS:
+            hint = did_you_mean(controller, CONTROLLERS)
+            raise ValueError(f"unknown controller {controller!r}" + (f"; {hint}" if hint else "")
+                             + f" (the fcu flies: {', '.join(CONTROLLERS)})")
         p = dict(controller_params(controller))
         if self.thrust is None:
             p["ALT_HOLD"] = 1.0 if self.alt_hold else 0.0
         if self.commands.scripted:
             p["SAF_EN"] = 0.0                  # a scripted experiment flies without the safety envelope
         p.update(self.scenario.params_for(controller) if controller in self.controllers
-                 else dict(self.scenario.params))          # robust where not listed: the file's common [params]
+                 else dict(self.scenario.params))          # one not listed: the file's common [params]
         return p
 
     def gamma(self, controller: str) -> float | None:
@@ -157,8 +160,8 @@ def _param_problem(path: str, name: str, value: Any) -> str | None:
     """What is wrong with one [params] entry for the fcu (unknown name, a value or a draw it refuses), or None."""
     p = fparams.BY_NAME.get(name)
     if p is None:
-        near = difflib.get_close_matches(name, list(fparams.BY_NAME), n=1, cutoff=0.6)
-        return (f"{path}: unknown parameter" + (f'; did you mean "{near[0]}"?' if near else "")
+        hint = did_you_mean(name, fparams.BY_NAME, quote='"')
+        return (f"{path}: unknown parameter" + (f"; {hint}" if hint else "")
                 + " (the fcu's parameters: `gcs param list`)")
     if not isinstance(value, sf.Dist):
         why = _refusal(p, value)
@@ -176,9 +179,9 @@ def check(file: sf.ScenarioFile) -> None:
     values out of their range for some draw, an arm the fcu's nominal model does not have."""
     for i, c in enumerate(file.controllers):
         if c not in CONTROLLERS:
-            near = difflib.get_close_matches(c, CONTROLLERS, n=1, cutoff=0.6)
+            hint = did_you_mean(c, CONTROLLERS, quote='"')
             raise sf.ScenarioError(f'{file.source}: controllers[{i}]: unknown controller "{c}"'
-                                   + (f'; did you mean "{near[0]}"?' if near else "")
+                                   + (f"; {hint}" if hint else "")
                                    + f" (the fcu flies: {', '.join(CONTROLLERS)})")
     spec = file.spec
     entries = [(f"params.{k}", k, v) for k, v in spec["params"].items()]

@@ -134,7 +134,7 @@ def _run(args: argparse.Namespace) -> int:
     controllers = [args.controller] if args.controller else list(sc.controllers)
     if args.controller:
         try:
-            sc.params(args.controller)                  # refuses a controller the scenario is not flown with
+            sc.params(args.controller)                  # refuses a controller the fcu does not have
         except ValueError as exc:
             raise UserError(str(exc)) from None
     for c in controllers:
@@ -176,7 +176,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "and the trajectory files. The same flight as `gcs run FILE`, bit for bit.")
     grun.add_scenario_args(p, "(the case: 1..7 or payload)")
     p.add_argument("--controller", choices=fscen.CONTROLLERS, default=None,
-                   help="fly this controller only (default: each of the scenario's; robust flies any scenario)")
+                   help="fly this controller only (default: each of the scenario's; any controller flies any scenario)")
     p.add_argument("--speed", type=argtypes.speed_text, default="max", help="plant speed: max (default), 1 or N")
     p.add_argument("--json", default=None, help="write the results as JSON (gcs reproduce's shape + transport)")
     p.add_argument("--out", default=None, help="directory for trajectories, summaries and logs (default: temp)")

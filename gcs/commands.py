@@ -6,6 +6,7 @@ import argparse
 import math
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mav
 
@@ -18,13 +19,14 @@ from fcu.ground.contract import (
     text_of,
 )
 from fcu.ground.params import GROUND_PARAMS
-from fcu.params import PARAMS, f32_text
+from fcu.params import PARAMS, f32_text, shown
 from gcs import advice, sinks, watch
 from gcs.cli import UserError, about
 from gcs.client import API_PORT, Vehicle, add_signing_flag, quat_ned, result_name, signing_key
 from plant.hil import ids as hil
 from plant.hil.codec import Message
 from plant.runtime import args as argtypes
+from plant.suggest import did_you_mean
 
 #: Every parameter a vehicle serves, by name (the controller's table and the ground link's): units, descriptions.
 BY_NAME = {p.name: p for p in PARAMS + GROUND_PARAMS}
@@ -166,10 +168,27 @@ def _param(args: argparse.Namespace) -> int:
     if len(args.args) != n:
         usage = {"list": "nothing more", "get": "NAME", "set": "NAME VALUE", "save": "FILE", "load": "FILE"}
         raise UserError(f"param {args.action} takes {usage[args.action]}")
+    if args.action in ("save", "load"):
+        _check_file(args.action, args.args[0])           # before the vehicle is asked anything
     with connect(args) as v:
         actions: dict[str, Callable[..., int]] = {"list": _param_list, "get": _param_get, "set": _param_set,
                                                   "save": _param_save, "load": _param_load}
         return actions[args.action](v, *args.args)
+
+
+def _check_file(action: str, path: str) -> None:
+    """A parameter file that cannot be read (load) or written (save): one line saying why (UserError)."""
+    f = Path(path)
+    if action == "load" and not f.is_file():
+        raise UserError(f"cannot load {path}: " + ("it is a folder" if f.is_dir() else "no such file")
+                        + " (`gcs param save FILE` writes one)")
+    if action == "save":
+        where = f.parent if str(f.parent) else Path(".")
+        if f.is_dir():
+            raise UserError(f"cannot save to {path}: it is a folder; give a file name, e.g. {f / 'params.txt'}")
+        if not where.is_dir():
+            raise UserError(f"cannot save to {path}: the folder {where} does not exist (create it first, or save "
+                            "elsewhere)")
 
 
 def _param_list(v: Vehicle) -> int:
@@ -212,7 +231,10 @@ def _param_save(v: Vehicle, path: str) -> int:
     for _, name, value in v.param_list():
         if name in store.index:
             store.values[name] = value
-    store.save(path, v.sysid)
+    try:
+        store.save(path, v.sysid)
+    except OSError as exc:
+        raise UserError(f"cannot save to {path}: {exc.strerror or exc}") from None
     print(f"saved {len(store)} parameters to {path}")
     return 0
 
@@ -237,8 +259,7 @@ def _param_line(name: str, value: float) -> str:
     p = BY_NAME.get(name)
     if p is None:
         return f"{name:<16s} = {f32_text(value)}"
-    unit = "" if p.unit in ("-", "bool") else p.unit
-    return f"{name:<16s} = {f32_text(value) + (' ' + unit if unit else ''):<14s}  {p.description}"
+    return f"{name:<16s} = {shown(p, value):<22s}  {p.description}"
 
 
 def _name(name: str) -> str:
@@ -248,11 +269,10 @@ def _name(name: str) -> str:
 
 def _unknown(name: str, exc: UserError) -> str:
     """The message for a parameter the vehicle did not answer: with the closest names of the table, if unknown."""
-    import difflib
     if name in BY_NAME:
         return str(exc)
-    near = difflib.get_close_matches(name.upper(), list(BY_NAME), n=3, cutoff=0.6)
-    return (f"no parameter {name!r} on the vehicle" + (f"; did you mean {', '.join(near)}?" if near else "")
+    hint = did_you_mean(name, BY_NAME, n=3)
+    return (f"no parameter {name!r} on the vehicle" + (f"; {hint}" if hint else "")
             + " (`gcs param list` shows them all)")
 
 
@@ -274,9 +294,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "nose up +, yaw clockwise from above +). In STABILIZED the target holds until "
                                    "the next one; OFFBOARD wants targets that keep coming (PX4's rule): --stream "
                                    "sends it at 20 Hz, --offboard also switches to OFFBOARD once it is in force.")
-    p.add_argument("roll", type=argtypes.finite, help="roll target (deg, right wing down +)")
-    p.add_argument("pitch", type=argtypes.finite, help="pitch target (deg, nose up +)")
-    p.add_argument("yaw", type=argtypes.finite, help="yaw target (deg, clockwise from above +)")
+    p.add_argument("roll", type=argtypes.angle_deg("roll", 180),
+                   help="roll target (deg within ±180, right wing down +)")
+    p.add_argument("pitch", type=argtypes.angle_deg("pitch", 90), help="pitch target (deg within ±90, nose up +)")
+    p.add_argument("yaw", type=argtypes.angle_deg("yaw", 180),
+                   help="yaw target (deg within ±180, clockwise from above +)")
     p.add_argument("--thrust", type=argtypes.finite, default=None,
                    help="collective thrust as a fraction of the maximum (hover ~0.34); default: hold altitude")
     p.add_argument("--stream", type=argtypes.positive_seconds, nargs="?", const=math.inf, default=None,
@@ -312,7 +334,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Set the flight mode (MAV_CMD_DO_SET_MODE). stabilized: the fcu holds the last "
                                    "target it was sent. offboard: as in PX4, targets must keep coming; when they "
                                    "stop for COM_OF_LOSS_T the fcu falls back to level hold.")
-    p.add_argument("mode", choices=("stabilized", "offboard"), help="the mode to switch to")
+    p.add_argument("mode", type=str.lower, choices=("stabilized", "offboard"),
+                   help="the mode to switch to (any case: OFFBOARD, offboard)")
     p.set_defaults(func=_mode)
     sub.add_parser("grab", help=about("grab"),
                    description="Close the gripper (MAV_CMD_DO_GRIPPER): the payload at the end effector is held "
@@ -325,7 +348,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "every parameter; get NAME; set NAME VALUE (refused outside its min/max, the "
                                    "value in force is printed); save FILE / load FILE: a QGroundControl-style "
                                    "parameter file.")
-    p.add_argument("action", choices=("list", "get", "set", "save", "load"), help="what to do")
+    p.add_argument("action", type=str.lower, choices=("list", "get", "set", "save", "load"), help="what to do")
     p.add_argument("args", nargs="*", help="NAME, NAME VALUE or FILE, as the action needs")
     p.set_defaults(func=_param)
     p = sub.add_parser("watch", help=about("watch"),

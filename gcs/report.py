@@ -8,43 +8,49 @@ from gcs import sim
 
 
 def table_rows(runs: list[dict], robust: list[dict] | None = None) -> list[dict]:
-    """Rows of the side-by-side table: thesis, ours, difference; the adaptive/baseline ratio per case; and, on
-    each case's last row, the robust law's RMS (issue 14) and its ratio to the baseline."""
+    """Rows of the side-by-side table: thesis, ours, difference; the adaptive/baseline ratio per case; and, after
+    each case's thesis rows, a row of the robust law (controller "robust", no thesis figure) with its ratio to the
+    baseline (`robust_ratio`)."""
     by = {(str(r["case"]), r["controller"]): r for r in runs}
     rob = {str(r["case"]): r for r in robust or []}
     last = {str(r["case"]): i for i, r in enumerate(runs)}
     rows = []
     for i, r in enumerate(runs):
         th = r["thesis_rms_deg"]
-        row = {"case": str(r["case"]), "controller": r["controller"], "thesis": th, "ours": r["rms_deg"],
-               "diff": None if th is None else r["rms_deg"] - th, "axis": r["rms_axis_deg"],
-               "joint": r["joint_rms_deg"], "max": r["max_err_norm_deg"], "ratio": None, "thesis_ratio": None,
-               "robust": None, "robust_ratio": None}
-        if robust is not None and last[row["case"]] == i and row["case"] in rob:
-            row["robust"] = rob[row["case"]]["rms_deg"]
-            b = by.get((row["case"], "baseline"))
-            row["robust_ratio"] = None if b is None else row["robust"] / b["rms_deg"]
+        row = _row(r, th)
         if r["controller"] == "adaptive" and (row["case"], "baseline") in by:
             b = by[(row["case"], "baseline")]
             row["ratio"] = r["rms_deg"] / b["rms_deg"]
             if th is not None and b["thesis_rms_deg"]:
                 row["thesis_ratio"] = th / b["thesis_rms_deg"]
         rows.append(row)
+        if robust is not None and last[row["case"]] == i and row["case"] in rob:
+            rr = _row(rob[row["case"]], None)
+            base = by.get((row["case"], "baseline"))
+            rr["robust_ratio"] = None if base is None else rr["ours"] / base["rms_deg"]
+            rows.append(rr)
     return rows
 
 
+def _row(r: dict, thesis: float | None) -> dict:
+    return {"case": str(r["case"]), "controller": r["controller"], "thesis": thesis, "ours": r["rms_deg"],
+            "diff": None if thesis is None else r["rms_deg"] - thesis, "axis": r["rms_axis_deg"],
+            "joint": r["joint_rms_deg"], "max": r["max_err_norm_deg"], "ratio": None, "thesis_ratio": None,
+            "robust_ratio": None}
+
+
 def format_table(runs: list[dict], markdown: bool = False, robust: list[dict] | None = None) -> str:
-    """The table beside Tables 4.7 (cases 1-3) and 4.8 (cases 4-7), RMS of ||e|| in degrees; with robust runs,
-    two more columns: the robust law's RMS and its ratio to the baseline (on each case's last row)."""
+    """The table beside Tables 4.7 (cases 1-3) and 4.8 (cases 4-7), RMS of ||e|| in degrees; with robust runs, a
+    row of the robust law after each case's rows and a column r/b: its ratio to the baseline."""
     def f(v: float | None, fmt: str = "{:.4f}") -> str:
         return "-" if v is None else fmt.format(v)
 
-    extra = ["robust", "r/b"] if robust is not None else []
+    extra = ["r/b"] if robust is not None else []
     head = ["case", "controller", "thesis", "ours", "diff", "a/b thesis", "a/b ours", *extra, "roll", "pitch", "yaw",
             "q1", "q2", "max|e|"]
     body = []
     for r in table_rows(runs, robust):
-        more = [f(r["robust"]), f(r["robust_ratio"], "{:.3f}")] if robust is not None else []
+        more = [f(r["robust_ratio"], "{:.3f}")] if robust is not None else []
         body.append([r["case"], r["controller"], f(r["thesis"]), f(r["ours"]), f(r["diff"], "{:+.4f}"),
                      f(r["thesis_ratio"], "{:.3f}"), f(r["ratio"], "{:.3f}"), *more,
                      *(f"{v:.3f}" for v in r["axis"]), *(f"{v:.2f}" for v in r["joint"]), f"{r['max']:.2f}"])
@@ -91,8 +97,8 @@ def markdown(runs: list[dict], duration_s: float | None, findings: list[str], ba
     dur = f"Duration {common:g} s per run" + (f" ({', '.join(odd)})" if odd else "")
     md = [f"# quadarm {sim.version()}: thesis cases on the in-process path", "",
           f"{dur}, 400 Hz; seed(s) {seeds}; RMS of ||phi - phi_c_raw|| in degrees "
-          "(thesis frame). Thesis: Tables 4.7 and 4.8." + (" robust: the robust law (issue 14), r/b its ratio to the "
-          "baseline." if robust else ""), "", format_table(runs, markdown=True, robust=robust), "",
+          "(thesis frame). Thesis: Tables 4.7 and 4.8." + (" robust: the robust law (`fcu.robust`), r/b its ratio "
+          "to the baseline." if robust else ""), "", format_table(runs, markdown=True, robust=robust), "",
           "## Findings", "", *(f"- {n}" for n in findings), "",
           "## Parameters (defaults; per-run overrides in results.json)", "",
           "| name | value |", "|---|---|", *(f"| {k} | {v:.9g} |" for k, v in base.items()), "",

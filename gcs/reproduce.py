@@ -39,8 +39,9 @@ def parse_cases(spec: str) -> list[str]:
     An item is a shipped scenario's name (any of `fcu.scenarios.NAMES`, dashes and all: stress-payload0) or a range
     of numbered cases LO-HI.
     """
-    import difflib
     import re
+
+    from plant.suggest import did_you_mean
     known = list(fscen.NAMES)
     out: list[str] = []
     for part in (p.strip() for p in spec.split(",")):
@@ -60,9 +61,9 @@ def parse_cases(spec: str) -> list[str]:
                 raise UserError(f"--cases: the range {part} includes case {missing[0]}, which does not exist "
                                 f"(the numbered cases are {numbered[0]}-{numbered[-1]})")
         else:
-            near = difflib.get_close_matches(part, known, n=3, cutoff=0.5)
-            raise UserError(f"--cases: unknown case {part!r}" + (f"; did you mean {' or '.join(near)}?" if near else "")
-                            + f"; known: {', '.join(known)} (and ranges like 1-7)")
+            hint = did_you_mean(part, known, n=3)
+            raise UserError(f"--cases: unknown case {part!r}" + (f" ({hint})" if hint else "")
+                            + f"; the cases: {', '.join(known)}, and ranges like 1-7")
         for nm in names:
             if nm not in out:
                 out.append(nm)
@@ -140,7 +141,7 @@ def record_runs(vs: ViewerSession, runs: list[dict]) -> list[Path]:
 
 
 def _bar(done: int, total: int, t0: float, note: str) -> None:
-    fill = int(round(BAR_WIDTH * done / total))
+    fill = min(BAR_WIDTH, int(round(BAR_WIDTH * done / total)))
     line = f"\rreproduce [{'#' * fill}{'-' * (BAR_WIDTH - fill)}] {done:2d}/{total} {time.perf_counter() - t0:5.1f} s"
     line += f"  {note}"
     if sys.stderr.isatty():
@@ -167,6 +168,7 @@ def reproduce(cases: list[str], duration_s: float | None, out: Path, params: dic
     total = len(plan) + len(rplan) + (len(cases) if figures else 0)
     results: dict[tuple[str, str], dict] = {}
     fig_paths: list[str] = []
+    drawn: set[str] = set()                             # the cases whose figures are submitted
     done = 0
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
     with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
@@ -184,7 +186,9 @@ def reproduce(cases: list[str], duration_s: float | None, out: Path, params: dic
                     res = fut.result()
                     results[(kind, ctl)] = res
                     note = f"case {kind} {ctl}: {res['rms_deg']:.4f} deg"
-                    if figures and all((kind, c) in results for c in fscen.get(kind).controllers):
+                    if figures and kind not in drawn and all((kind, c) in results
+                                                             for c in fscen.get(kind).controllers):
+                        drawn.add(kind)                 # once a case, not again when its robust run ends
                         traces = {c: results[(kind, c)]["trace"] for c in fscen.get(kind).controllers}
                         pending[pool.submit(case_figures, kind, traces, str(out))] = (kind, "figures")
                 if progress:

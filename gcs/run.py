@@ -121,9 +121,7 @@ def _run(args: argparse.Namespace) -> int:
     f, s = open_scenario(args.file, args.sample)
     fs, ps = fscen.of(s), pscen.of(s)
     controllers = fs.controllers
-    if args.controller is not None:
-        if args.controller not in fs.controllers:
-            raise UserError(f"--controller {args.controller}: {f.source} flies {', '.join(fs.controllers)}")
+    if args.controller is not None:                # any controller flies any file (the file's are the default)
         controllers = (args.controller,)
     duration = args.duration if args.duration is not None else fs.duration_s
     if not math.isfinite(duration):
@@ -193,7 +191,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add `gcs run`."""
     p = sub.add_parser("run", help=about("run"), description=__doc__.split("\n\n")[0])
     add_scenario_args(p, "")
-    p.add_argument("--controller", default=None, help="fly this one of the file's controllers only (default: each)")
+    p.add_argument("--controller", type=str.lower, choices=fscen.CONTROLLERS, default=None,
+                   help=f"fly this controller only, whichever the file lists ({', '.join(fscen.CONTROLLERS)}; "
+                   "default: each of the file's)")
     p.add_argument("--duration", type=argtypes.positive_seconds, default=None,
                    help="simulated seconds (default: the file's duration)")
     p.add_argument("--out", default="run-out", help="output directory (default ./run-out)")

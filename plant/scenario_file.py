@@ -144,7 +144,6 @@ exactly, also for -0.0; a channel without terms is 0.0; square is `A if (t % per
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import json
 import math
@@ -158,6 +157,7 @@ from typing import Any
 import numpy as np
 
 from plant.params import VALUES
+from plant.suggest import did_you_mean
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -326,11 +326,8 @@ def _show(v: Any, limit: int = 80) -> str:
 
 def _suggest(word: str, options: Sequence[str]) -> str:
     """'; did you mean "x"?' for the closest option, or ''."""
-    lower = {o.lower(): o for o in options}
-    if word.lower() in lower:
-        return f'; did you mean "{lower[word.lower()]}"?'
-    m = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
-    return f'; did you mean "{m[0]}"?' if m else ""
+    hint = did_you_mean(word, options, quote='"')
+    return f"; {hint}" if hint else ""
 
 
 def stable_hash(key_path: str) -> int:

@@ -5,7 +5,10 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Callable, Sequence
 from typing import NoReturn
+
+from plant.suggest import did_you_mean
 
 RECORDING_ID_ENV = "QUADARM_RECORDING_ID"  # how a parent passes the run's recording id to its children
 
@@ -14,10 +17,52 @@ MAX_INSTANCE = 65535 - 18570
 
 
 class Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose usage errors are one line naming the fix (`--help` still prints the usage)."""
+    """An ArgumentParser whose usage errors are one line naming the fix (`--help` still prints the usage), with a
+    did-you-mean for a mistyped command, choice or flag (`plant.suggest`), the flag's own subcommand named."""
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: {message} (see `{self.prog} --help`)\n")
+
+    def _check_value(self, action: argparse.Action, value: object) -> None:
+        if action.choices is not None and value not in action.choices and isinstance(value, str):
+            choices = [str(c) for c in action.choices]
+            hint = did_you_mean(value, choices)
+            what = "command" if isinstance(action, argparse._SubParsersAction) else "choice"
+            raise argparse.ArgumentError(action, f"unknown {what} {value!r}" + (f"; {hint}" if hint else "")
+                                         + f" (one of: {', '.join(choices)})")
+        super()._check_value(action, value)
+
+    def parse_known_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
+                         namespace: argparse.Namespace | None = None) -> tuple[argparse.Namespace, list[str]]:
+        ns, extras = super().parse_known_args(args, namespace)
+        if extras and getattr(self, "_strict", False):
+            self._owner(ns).unknown(extras)
+        return ns, extras
+
+    def parse_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
+                   namespace: argparse.Namespace | None = None) -> argparse.Namespace:
+        self._strict = True
+        try:
+            ns, _ = self.parse_known_args(args, namespace)
+        finally:
+            self._strict = False
+        return ns
+
+    def _owner(self, ns: argparse.Namespace) -> Parser:
+        """The (sub)parser the command line reached: its flags are the ones an unknown flag was meant to be."""
+        for a in self._actions:
+            if isinstance(a, argparse._SubParsersAction):
+                sub = a.choices.get(getattr(ns, a.dest, None) or "")
+                if isinstance(sub, Parser):
+                    return sub._owner(ns)
+        return self
+
+    def unknown(self, extras: list[str]) -> NoReturn:
+        """Unrecognized arguments: named, with the closest flag of this (sub)command for the first unknown flag."""
+        flags = [s for a in self._actions for s in a.option_strings if s.startswith("--")]
+        bad = next((e.split("=")[0] for e in extras if e.startswith("-")), None)
+        hint = did_you_mean(bad, flags) if bad is not None else ""
+        self.error(f"unrecognized arguments: {' '.join(extras)}" + (f"; {hint}" if hint else ""))
 
 
 def version_string(prog: str) -> str:
@@ -166,3 +211,15 @@ def on_off(s: str) -> bool:
     if v in ("off", "false", "0", "no"):
         return False
     raise argparse.ArgumentTypeError(f"expected on or off, got {s!r}")
+
+
+def angle_deg(what: str, limit: float) -> Callable[[str], float]:
+    """The type of an angle argument in degrees within ±limit (roll and yaw 180, pitch 90): one outside is refused
+    as such, never wrapped into range."""
+    def parse(s: str) -> float:
+        v = _number(s, f"{what} is a number of degrees")
+        if not -limit <= v <= limit:
+            raise argparse.ArgumentTypeError(f"{what} must be within ±{limit:g} deg, got {v:g}")
+        return v
+    parse.__name__ = what
+    return parse

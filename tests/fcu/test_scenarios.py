@@ -43,8 +43,10 @@ def test_the_parameters_a_shipped_scenario_flies(name, controller, want):
     fs = fscen.get(name)
     assert fs.params(controller) == want
     assert fs.gamma(controller) == (want.get("NN_GAMMA_W") if controller == "adaptive" else None)
-    with pytest.raises(ValueError, match="flown with"):
-        fscen.get("1").params("adaptive")
+    # a controller the file does not list flies it too, with the file's common [params]; an unknown one is refused
+    assert fscen.get("1").params("adaptive") == {**fscen.get("1").params("baseline"), "NN_ENABLE": 1.0}
+    with pytest.raises(ValueError, match="unknown controller 'adaptve'; did you mean adaptive"):
+        fscen.get("1").params("adaptve")
 
 
 def test_phi1_targets_are_unfiltered_with_their_analytic_derivatives():

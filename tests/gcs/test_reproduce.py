@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -119,14 +120,33 @@ def test_the_table_has_the_robust_law_beside_the_thesis_nn(tmp_path) -> None:
     doc = reproduce.reproduce(["1", "5"], 2.0, tmp_path, {}, jobs=1, figures=False, progress=False)
     rob = {str(r["case"]): r for r in doc["robust_runs"]}
     assert set(rob) == {"1", "5"} and all(r["controller"] == "robust" for r in rob.values())
-    # THEN the thesis' runs are the same as without it, and the table's robust column is each case's robust run on
-    # its last row, with its ratio to the baseline
+    # THEN the thesis' runs are the same as without it, and the robust law has a row of its own after each case's
+    # thesis rows, with its ratio to the baseline; no thesis row carries its figure
     plain = reproduce.reproduce(["1", "5"], 2.0, tmp_path / "plain", {}, jobs=1, figures=False, progress=False,
                                 robust=False)
     assert [r["rms_deg"] for r in plain["runs"]] == [r["rms_deg"] for r in doc["runs"]] and not plain["robust_runs"]
     rows = report.table_rows(doc["runs"], doc["robust_runs"])
+    assert [(r["case"], r["controller"]) for r in rows] == [("1", "baseline"), ("1", "robust"), ("5", "baseline"),
+                                                            ("5", "adaptive"), ("5", "robust")]
     by = {(r["case"], r["controller"]): r for r in rows}
-    assert by[("5", "adaptive")]["robust"] == rob["5"]["rms_deg"] and by[("5", "baseline")]["robust"] is None
-    assert by[("5", "adaptive")]["robust_ratio"] == rob["5"]["rms_deg"] / by[("5", "baseline")]["ours"]
-    assert by[("1", "baseline")]["robust"] == rob["1"]["rms_deg"]
-    assert "robust" in (tmp_path / "table.md").read_text().splitlines()[4]
+    assert by[("5", "robust")]["ours"] == rob["5"]["rms_deg"] and by[("5", "robust")]["thesis"] is None
+    assert by[("5", "adaptive")]["ours"] == next(r["rms_deg"] for r in doc["runs"]
+                                                 if (str(r["case"]), r["controller"]) == ("5", "adaptive"))
+    assert by[("5", "robust")]["robust_ratio"] == rob["5"]["rms_deg"] / by[("5", "baseline")]["ours"]
+    assert by[("5", "adaptive")]["robust_ratio"] is None and by[("1", "robust")]["ours"] == rob["1"]["rms_deg"]
+    text = report.format_table(doc["runs"], robust=doc["robust_runs"]).splitlines()
+    adaptive5 = next(line.split() for line in text if line.split()[:2] == ["5", "adaptive"])
+    robust5 = next(line.split() for line in text if line.split()[:2] == ["5", "robust"])
+    assert f"{rob['5']['rms_deg']:.4f}" not in adaptive5 and robust5[3] == f"{rob['5']['rms_deg']:.4f}"
+    assert "| 5 | robust |" in (tmp_path / "table.md").read_text()
+
+
+def test_the_progress_counts_each_step_once_and_draws_each_case_once(tmp_path, capsys) -> None:
+    # GIVEN cases 1 (baseline) and 5 (baseline, adaptive), each with its robust run and its figures: 7 steps
+    reproduce.reproduce(["1", "5"], 0.05, tmp_path, {}, jobs=1, figures=True, progress=True)
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("reproduce [")]
+    # THEN the bar counts 1/7 .. 7/7, never past its total, within its frame, and draws each case's figures once
+    counts = [tuple(int(x) for x in re.search(r"\] *(\d+)/(\d+)", ln).groups()) for ln in lines]
+    assert counts == [(i, 7) for i in range(1, 8)], counts
+    assert all(len(re.search(r"\[(.*?)\]", ln)[1]) == reproduce.BAR_WIDTH for ln in lines)
+    assert sum("figures case 1" in ln for ln in lines) == 1 and sum("figures case 5" in ln for ln in lines) == 1

@@ -157,8 +157,8 @@ def test_a_bad_file_is_one_clear_line_and_exit_2(tmp_path, capsys, monkeypatch, 
 def test_run_refuses_what_it_cannot_do(tmp_path, capsys):
     assert cli.main(["run", "no-such.toml"]) == 2
     assert "gcs run: no-such.toml: no such file; shipped scenarios: 1, 2, 3" in capsys.readouterr().err
-    assert cli.main(["run", "1", "--controller", "adaptive"]) == 2
-    assert "--controller adaptive: " in capsys.readouterr().err
+    assert cli.main(["run", "1", "--controller", "adaptve"]) == 2
+    assert "unknown choice 'adaptve'; did you mean adaptive?" in capsys.readouterr().err
     assert cli.main(["run", "1", "--sample", "-1"]) == 2
     assert "a sample is a whole number >= 0" in capsys.readouterr().err
 
