@@ -11,6 +11,12 @@ ADVICE: tuple[tuple[str, str], ...] = (
      "give joint targets within the limit (ARM_QMAX): gcs send-joints Q1 Q2"),
     (r"OFFBOARD refused: no attitude setpoint",
      "OFFBOARD needs setpoints streaming (newer than 1 s, as PX4): gcs send-attitude R P Y --stream --offboard"),
+    (r"OFFBOARD refused: attitude setpoint .* old",
+     "its setpoints stopped (older than COM_OF_LOSS_T); OFFBOARD needs them streaming: gcs send-attitude R P Y "
+     "--stream --offboard"),
+    (r"OFFBOARD refused: (position|velocity|acceleration|yaw) setpoint",
+     "this vehicle flies attitude setpoints only (SET_ATTITUDE_TARGET), not SET_POSITION_TARGET_*: stream one "
+     "with gcs send-attitude R P Y --stream --offboard"),
     (r"scenario running", "this fcu flies a scripted scenario (started with --scenario) and takes no ground commands "
                           "that change its state; start it without --scenario (gcs sitl) to fly it yourself"),
     (r"Arming denied: no plant", "the fcu hears no plant on its HIL link: start the pair with `gcs sitl`, or the "

@@ -121,7 +121,7 @@ def set_mode(g: Ground, p: list[float], now: float) -> tuple[Result, list[Out]]:
         return ACCEPTED, g.statustext("mode: STABILIZED", now=now) if changed else []
     if main == MAIN_OFFBOARD:
         if not g.setpoint_fresh(now):
-            return DENIED, g.refuse("OFFBOARD refused: no attitude setpoint yet", now)
+            return DENIED, g.refuse(g.offboard_refusal(now), now)
         changed = g.main_mode != MAIN_OFFBOARD
         g.main_mode, g.sub_mode = MAIN_OFFBOARD, 0
         return ACCEPTED, g.statustext("mode: OFFBOARD", now=now) if changed else []

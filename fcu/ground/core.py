@@ -77,6 +77,7 @@ class Ground:
     q_joint: np.ndarray = field(default_factory=lambda: np.zeros(2))
     gripper: bool = False
     last_setpoint: float = -math.inf       # wall time of the last accepted SET_ATTITUDE_TARGET
+    last_other: tuple[str, float] | None = None   # the last setpoint of a kind it does not fly: kind, wall time
     in_flight: bool = True
     hil_lost: bool = False                 # the plant is silent (stall): heartbeat system_status CRITICAL
     hil_up: bool = False                   # paired with a plant that is not stalled (a pre-arm check)
@@ -198,6 +199,23 @@ class Ground:
     def setpoint_fresh(self, now: float) -> bool:
         return now - self.last_setpoint <= self.params.values["COM_OF_LOSS_T"]
 
+    def _position_target(self, m: Message, now: float, t_us: int) -> list[Out]:
+        """SET_POSITION_TARGET_*: a position, velocity or acceleration setpoint, which this vehicle does not fly
+        (attitude targets only); remembered, so that an OFFBOARD refusal can say what came instead."""
+        kind = setpoint_kind(int(m.type_mask))
+        self.last_other = (kind, now)
+        self.counters.refused_targets += 1
+        return self._drop(f"{kind} setpoints unsupported: attitude only", now)
+
+    def offboard_refusal(self, now: float) -> str:
+        """Why OFFBOARD is refused (no fresh attitude setpoint): what was received last, and when (<= 50 chars)."""
+        other = self.last_other
+        if other is not None and other[1] > self.last_setpoint:
+            return f"OFFBOARD refused: {other[0]} setpoint {now - other[1]:.1f} s ago"
+        if not math.isfinite(self.last_setpoint):
+            return "OFFBOARD refused: no attitude setpoint yet"
+        return f"OFFBOARD refused: attitude setpoint {now - self.last_setpoint:.1f} s old"
+
     def level_hold(self) -> None:
         """STABILIZED, level attitude at the present yaw target, altitude hold.
 
@@ -314,6 +332,7 @@ class Ground:
         self.q_joint = np.zeros(2)
         self.gripper = False
         self.last_setpoint = -math.inf
+        self.last_other = None
         self.terminated = False
         self.reset_pending = False
 
@@ -326,8 +345,21 @@ class Ground:
         return self.scheduler.due(tel, self)
 
 
+def setpoint_kind(type_mask: int) -> str:
+    """What a SET_POSITION_TARGET_* sets (POSITION_TARGET_TYPEMASK): position, velocity or acceleration."""
+    if type_mask & 0b111 != 0b111:
+        return "position"
+    if type_mask & 0b111000 != 0b111000:
+        return "velocity"
+    if type_mask & 0b111000000 != 0b111000000:
+        return "acceleration"
+    return "yaw"
+
+
 _HANDLERS: dict[str, Callable[[Ground, object, float, int], list[Out]]] = {
     "SET_ATTITUDE_TARGET": Ground._set_attitude_target,
+    "SET_POSITION_TARGET_LOCAL_NED": Ground._position_target,
+    "SET_POSITION_TARGET_GLOBAL_INT": Ground._position_target,
     "COMMAND_LONG": commands.command,
     "COMMAND_INT": commands.command,
     "SET_MODE": commands.set_mode_message,
