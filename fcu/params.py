@@ -2,7 +2,8 @@
 
 Every gain and setting of the control core is a parameter: name (<= 16 chars, the MAVLink param_id), default
 (thesis Eq. 4.5 / Table 4.6, or `spec/control.md` where the thesis is silent), min, max, unit, one-line
-description and the thesis equation. All are floats (REAL32 on the wire; switches are 0/1). The control laws
+description and the thesis equation. Values are floats here; on the wire switches, modes and whole numbers are
+INT32 (PX4's bytewise encoding, `fcu.ground.params`) and the rest REAL32. The control laws
 never see a parameter name: `gains_from_params` is the only place names become gains. The kernels' gain vector
 is this table in its order, in SI units (a "deg" parameter is converted to rad): `fcu.layouts.GI` names its
 entries, so a new gain is one line here.
@@ -43,6 +44,13 @@ class ParamDef:
     unit: str
     description: str
     equation: str
+    whole: bool = False          # a whole number that is not a switch or a mode (a seed)
+
+    @property
+    def integer(self) -> bool:
+        """Served as MAV_PARAM_TYPE_INT32 (as PX4 serves its integer parameters): switches, modes, whole numbers;
+        every other parameter is REAL32."""
+        return self.whole or self.unit in ("bool", "enum")
 
 
 _AX_E = ("R", "P", "Y")        # outer loop: Euler roll, pitch, yaw
@@ -90,7 +98,7 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("NN_WMAX", 10.0, 1e-3, 1e4, "-", "projection bound W_M on ||W||_F", "3.42"),
     ParamDef("NN_VMAX", 10.0, 1e-3, 1e4, "-", "projection bound V_M on ||V||_F", "3.42"),
     ParamDef("NN_SEED", 0.0, 0.0, 16777216.0, "-", "seed of the initial hidden weights (an integer)",
-             "spec/control.md"),
+             "spec/control.md", whole=True),
     ParamDef("ALT_HOLD", 1.0, 0.0, 1.0, "bool", "a target without thrust holds altitude (1) or flies the "
              "open-loop trim thrust (0)", "spec/control.md"),
     ParamDef("ALT_COS_MIN", 0.5, 0.1, 1.0, "-", "floor on cos(phi) cos(theta) in the trim thrust "
@@ -255,7 +263,7 @@ def check(p: ParamDef, value: float | str) -> float:
         raise ValueError(f"{p.name}: {value} is out of range {span}")
     if p.unit == "bool" and v not in (0.0, 1.0):
         raise ValueError(f"{p.name}: a switch takes 0 or 1, got {v:g}")
-    if p.name == "NN_SEED" and v != int(v):
+    if p.whole and v != int(v):
         raise ValueError(f"{p.name}: a seed is an integer, got {v:g}")
     if p.unit == "enum" and v != int(v):
         raise ValueError(f"{p.name}: a mode is an integer, got {v:g}")

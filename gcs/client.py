@@ -12,6 +12,7 @@ from pymavlink.dialects.v20 import common as mav
 
 from fcu.ground import signing
 from fcu.ground.contract import API_PORT
+from fcu.ground.params import decode
 from gcs.cli import UserError
 from plant import euler321
 from plant.hil import codec as hilcodec
@@ -147,7 +148,7 @@ class Vehicle:
             self.send(mav.MAVLink_param_request_read_message(self.sysid, hil.COMP_FCU, name.encode(), -1))
             m = self.wait_for(lambda m: m.get_type() == "PARAM_VALUE" and _text(m.param_id) == name, timeout / 3)
             if m is not None:
-                return float(m.param_value)
+                return _value(m)
         why = next((s for s in reversed(self.statustexts) if name in s), "no PARAM_VALUE")
         raise UserError(f"{name}: {why}" + self.signing_hint())
 
@@ -161,7 +162,7 @@ class Vehicle:
             if m is not None:
                 self.wait_for(lambda m: m.get_type() == "STATUSTEXT", 0.1)
                 refusal = next((s for s in self.statustexts[n0:] if name in s), None)
-                return float(m.param_value), refusal
+                return _value(m), refusal
         why = next((s for s in self.statustexts[n0:] if name in s), "no PARAM_VALUE")
         raise UserError(f"{name}: {why}" + self.signing_hint())
 
@@ -175,13 +176,19 @@ class Vehicle:
             for m in self.poll(0.1):
                 if m.get_type() == "PARAM_VALUE":
                     count = m.param_count
-                    got[m.param_index] = (_text(m.param_id), float(m.param_value))
+                    got[m.param_index] = (_text(m.param_id), _value(m))
             if count is not None and len(got) < count and time.monotonic() > end - timeout / 2:
                 for i in set(range(count)) - set(got):
                     self.send(mav.MAVLink_param_request_read_message(self.sysid, hil.COMP_FCU, b"", i))
         if count is None or len(got) < count:
             raise UserError(f"parameter list incomplete: {len(got)} of {count}" + self.signing_hint())
         return [(i, *got[i]) for i in range(count)]
+
+
+def _value(m: Message) -> float:
+    """A PARAM_VALUE's value: REAL32 as it is, INT32 from its bytes (PX4's bytewise encoding, `fcu.ground.params`)."""
+    v = decode(m.param_type, m.param_value)
+    return float(m.param_value) if v is None else v
 
 
 def route(host: str, port: int) -> tuple[str, str]:

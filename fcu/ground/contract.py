@@ -76,7 +76,12 @@ for _bit in mav.enums["MAV_SYS_STATUS_SENSOR"]:
     if _bit & (_bit - 1) == 0:                     # the single bits (not the enum's end marker)
         SENSORS_ALL |= _bit
 
-CAPABILITIES = (mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
+#: The bits of what the vehicle does not have that read as healthy (not in error): all but the battery's. The vehicle
+#: has no battery (the thesis' model has none): its bit is clear in present, enabled and health, and SYS_STATUS
+#: says "not sent" in its fields (voltage UINT16_MAX, current -1, remaining -1), as MAVLink defines.
+ABSENT_OK = SENSORS_ALL & ~SENSORS_PRESENT & ~mav.MAV_SYS_STATUS_SENSOR_BATTERY
+
+CAPABILITIES = (mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
                 | mav.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                 | mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT)
 

@@ -34,7 +34,7 @@ from fcu.ground.contract import (
     text_of,
     tilt_of,
 )
-from fcu.ground.params import ParamStore
+from fcu.ground.params import ParamStore, decode, encode, wire_type
 from fcu.ground.streams import StreamScheduler, Telemetry
 from fcu.target import Target
 from plant.frames import euler_from_quat, quat_from_euler
@@ -246,8 +246,8 @@ class Ground:
 
     def _param_value(self, i: int) -> Out:
         p = self.params.defs[i]
-        return Out(mav.MAVLink_param_value_message(p.name.encode(), self.params.values[p.name],
-                                                   mav.MAV_PARAM_TYPE_REAL32, len(self.params), i), "reply")
+        return Out(mav.MAVLink_param_value_message(p.name.encode(), encode(p, self.params.values[p.name]),
+                                                   wire_type(p), len(self.params), i), "reply")
 
     def _param_list(self, m: Message, now: float, t_us: int) -> list[Out]:
         return [self._param_value(i) for i in range(len(self.params))]
@@ -269,14 +269,17 @@ class Ground:
             self.counters.unknown_params += 1
             return self.refuse(f"unknown parameter {name}", now)
         i = self.params.index[name]
-        if m.param_type != mav.MAV_PARAM_TYPE_REAL32:
+        p = self.params.defs[i]
+        value = decode(m.param_type, m.param_value)       # REAL32 for any parameter; INT32 for an integer one
+        if value is None or (m.param_type == mav.MAV_PARAM_TYPE_INT32 and not p.integer):
             self.counters.refused_params += 1
-            return [self._param_value(i)] + self.refuse(f"{name}: type {m.param_type} refused (all REAL32)", now)
+            want = "INT32 or REAL32" if p.integer else "REAL32"
+            return [self._param_value(i)] + self.refuse(f"{name}: type {m.param_type} refused ({want})", now)
         if self.scenario_running:
             self.counters.refused_params += 1
             return [self._param_value(i)] + self.refuse(f"{name} not set: scenario running", now)
         try:
-            self.params.set(name, float(m.param_value))
+            self.params.set(name, value)
         except ValueError as exc:
             self.counters.refused_params += 1
             return [self._param_value(i)] + self.refuse(str(exc), now)

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
+
+from pymavlink.dialects.v20 import common as mav
 
 from fcu import params as ctl_params
 from fcu.params import ParamDef, check, f32
@@ -17,8 +20,34 @@ GROUND_PARAMS: tuple[ParamDef, ...] = (
 )
 
 
+def wire_type(p: ParamDef) -> int:
+    """The MAV_PARAM_TYPE a parameter is served as: INT32 for switches, modes and whole numbers (as PX4), else
+    REAL32."""
+    return mav.MAV_PARAM_TYPE_INT32 if p.integer else mav.MAV_PARAM_TYPE_REAL32
+
+
+def encode(p: ParamDef, value: float) -> float:
+    """PARAM_VALUE.param_value of a value: an INT32 parameter's int32 bytes read as a float (PX4's bytewise
+    encoding, MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE, what MAVSDK and QGroundControl decode), a REAL32 one
+    as it is."""
+    if not p.integer:
+        return value
+    return struct.unpack("<f", struct.pack("<i", int(value)))[0]
+
+
+def decode(param_type: int, param_value: float) -> float | None:
+    """A PARAM_SET's or PARAM_VALUE's value (bytewise: an INT32's bytes are the int), or None for a type this
+    vehicle does not take (anything but REAL32 and INT32)."""
+    if param_type == mav.MAV_PARAM_TYPE_REAL32:
+        return float(param_value)
+    if param_type == mav.MAV_PARAM_TYPE_INT32:
+        return float(struct.unpack("<i", struct.pack("<f", param_value))[0])
+    return None
+
+
 class ParamStore:
-    """The served parameters: the controller's table then the ground link's, stable order, REAL32 values."""
+    """The served parameters: the controller's table then the ground link's, stable order; values as floats
+    (`wire_type` and `encode` say how each crosses the wire)."""
 
     def __init__(self, defs: tuple[ParamDef, ...] = ctl_params.PARAMS + GROUND_PARAMS) -> None:
         self.defs = defs
@@ -48,9 +77,11 @@ class ParamStore:
         return {n: v for n, v in self.values.items() if n in ctl_params.BY_NAME}
 
     def save(self, path: str | Path, sysid: int = 1) -> None:
-        """Write every parameter in QGroundControl's .params format (tab-separated, REAL32 = 9)."""
+        """Write every parameter in QGroundControl's .params format (tab-separated; type 6 INT32, 9 REAL32)."""
         lines = ["# quadarm fcu parameters", "# Vehicle-Id\tComponent-Id\tName\tValue\tType"]
-        lines += [f"{sysid}\t{COMP_FCU}\t{p.name}\t{self.values[p.name]!r}\t9" for p in self.defs]
+        lines += [f"{sysid}\t{COMP_FCU}\t{p.name}\t"
+                  + (f"{int(self.values[p.name])}" if p.integer else f"{self.values[p.name]!r}")
+                  + f"\t{wire_type(p)}" for p in self.defs]
         Path(path).write_text("\n".join(lines) + "\n")
 
     def load(self, path: str | Path) -> list[str]:

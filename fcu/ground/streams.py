@@ -15,6 +15,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from fcu.ground.contract import (
+    ABSENT_OK,
     ACCEPTED,
     ALT_BIT,
     CAPABILITIES,
@@ -26,7 +27,6 @@ from fcu.ground.contract import (
     MASK_IGNORE_THRUST,
     MOTOR_BIT,
     PREARM_BIT,
-    SENSORS_ALL,
     SENSORS_HIL,
     SENSORS_PRESENT,
     UNSUPPORTED,
@@ -167,21 +167,22 @@ def message(mid: int, tel: Telemetry, g: Ground) -> list[mav.MAVLink_message]:
 def sys_status(g: Ground, tel: Telemetry) -> mav.MAVLink_message:
     """SYS_STATUS as it is: the plant's sensors (healthy while the HIL link is up), the control the fcu runs
     (enabled while armed; altitude hold while no thrust is given), motor outputs, the pre-arm checks; no
-    geofence, no battery (what is not present is not in error: health 1). load = control-step compute time /
+    geofence (not present, not in error: health 1), no battery (its bit clear everywhere, its fields "not sent":
+    UINT16_MAX mV, -1 cA, -1 %). load = control-step compute time /
     2.5 ms; errors_comm = unparsable frames."""
     hil_ok = g.hil_up and not g.hil_lost
     flying = g.armed and not g.terminated
     alt_on = g.thrust is None and g.params.values["ALT_HOLD"] >= 0.5
     enabled = SENSORS_HIL | PREARM_BIT | ((CONTROL_BITS | MOTOR_BIT | (ALT_BIT if alt_on else 0)) if flying else 0)
     health = ((SENSORS_HIL if hil_ok else 0) | (CONTROL_BITS | ALT_BIT | MOTOR_BIT if tel.cut == 0 else 0)
-              | (PREARM_BIT if g.prearm_failure() is None else 0) | (SENSORS_ALL & ~SENSORS_PRESENT))
+              | (PREARM_BIT if g.prearm_failure() is None else 0) | ABSENT_OK)
     load = max(0, min(1000, int(round(tel.load * 1000))))
     return mav.MAVLink_sys_status_message(SENSORS_PRESENT, enabled, health, load, 65535, -1, -1, 0,
                                           min(65535, g.bad_packets), 0, 0, 0, 0, 0, 0, 0)
 
 
 def autopilot_version(sysid: int) -> mav.MAVLink_message:
-    """AUTOPILOT_VERSION: the capabilities (MAVLink 2, C-cast parameters, attitude targets, COMMAND_INT)."""
+    """AUTOPILOT_VERSION: the capabilities (MAVLink 2, bytewise parameters, attitude targets, COMMAND_INT)."""
     return mav.MAVLink_autopilot_version_message(CAPABILITIES, FW_VERSION, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8,
                                                  0, 0, sysid, [0] * 18)
 

@@ -9,6 +9,22 @@ from plant.hil import messages as hilmsg
 from plant.runtime.link import Address, Link
 
 OUTBOX_MAX = 32                  # stream batches that wait for idle polls before they are sent at once
+#: The largest datagram the fcu sends: an Ethernet MTU less the IPv4 and UDP headers. A receiver may read less
+#: than 64 KiB per datagram (MAVSDK reads 2048 bytes and drops the rest: 40 of 95 PARAM_VALUEs of a one-datagram
+#: parameter list), so a longer answer (the parameter list) leaves as several datagrams, frames never split.
+MAX_DATAGRAM = 1500 - 20 - 8
+
+
+def datagrams(frames: list[bytes]) -> list[bytes]:
+    """Frames joined into datagrams of at most MAX_DATAGRAM bytes each (a longer frame alone), in order."""
+    out: list[bytes] = []
+    cur = b""
+    for f in frames:
+        if cur and len(cur) + len(f) > MAX_DATAGRAM:
+            out.append(cur)
+            cur = b""
+        cur += f
+    return out + [cur] if cur else out
 
 
 class Outbox:
@@ -59,9 +75,9 @@ class Outbox:
             self._q.popleft()
             packed, self._packed = self._packed, []
             for (gl, addrs), frames in zip(dests, packed, strict=True):
-                data = b"".join(frames)
-                for a in addrs:
-                    gl.link.send(data, a)
+                for data in datagrams([f for f in frames if f]):
+                    for a in addrs:
+                        gl.link.send(data, a)
 
     def drain(self) -> None:
         """Pack and send everything waiting."""
@@ -90,18 +106,21 @@ class GroundLink:
             t.append(self.remote)
         return t
 
-    def pack(self, msgs: list) -> bytes:
-        """msgs packed with this link's sequence numbers (and signing), after what the outbox holds."""
+    def pack(self, msgs: list) -> list[bytes]:
+        """msgs packed with this link's sequence numbers (and signing), after what the outbox holds: datagrams of
+        at most MAX_DATAGRAM bytes (one for a short answer)."""
         if self.outbox is not None and self.outbox.pending:
             self.outbox.drain()
-        return b"".join(hilmsg.pack(self.link.mav, m) for m in msgs)
+        return datagrams([hilmsg.pack(self.link.mav, m) for m in msgs])
 
-    def transmit(self, data: bytes, addrs: list[Address]) -> None:
-        """One datagram to each of addrs."""
+    def transmit(self, data: list[bytes], addrs: list[Address]) -> None:
+        """The datagrams, in order, to each of addrs."""
         for a in addrs:
-            self.link.send(data, a)
+            for d in data:
+                self.link.send(d, a)
 
     def send(self, msgs: list, addrs: list[Address]) -> None:
-        """Pack msgs and send them as one datagram to each of addrs, now (after what the outbox holds)."""
+        """Pack msgs and send them (one datagram, or several for a long answer) to each of addrs, now (after what
+        the outbox holds)."""
         if msgs and addrs:
             self.transmit(self.pack(msgs), addrs)

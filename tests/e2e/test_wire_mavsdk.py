@@ -41,6 +41,13 @@ async def _session(api_remote: int) -> dict:
         await param.set_param_float("COM_OF_LOSS_T", 2.0)
         out["loss_t"] = await param.get_param_float("COM_OF_LOSS_T")
         await param.set_param_float("COM_OF_LOSS_T", 1.0)
+        out["ctl_mode"] = await param.get_param_int("CTL_MODE")           # INT32, as PX4 serves it
+        await param.set_param_int("NN_SEED", 7)
+        out["seed"] = await param.get_param_int("NN_SEED")
+        await param.set_param_int("NN_SEED", 0)
+        every = await param.get_all_params()                               # the whole list, one request
+        out["ints"] = {p.name: p.value for p in every.int_params}
+        out["floats"] = {p.name: p.value for p in every.float_params}
         await off.set_attitude(Attitude(6.0, -4.0, 0.0, 0.34))
         await off.start()
         await asyncio.sleep(4.0)
@@ -55,8 +62,22 @@ async def _session(api_remote: int) -> dict:
 
 
 def test_mavsdk_discovers_reads_sets_and_flies_offboard(pair):
+    from mavsdk import logging as mlog
+
+    from fcu.ground.params import ParamStore
+    said: list[str] = []
+    mlog.log_subscribe(lambda level, text, file, line: said.append(text) or False)
     # GIVEN a vehicle at speed 1 WHEN MAVSDK attaches on the API remote port
-    r = asyncio.run(asyncio.wait_for(_session(pair.ports.api_remote), 120.0))
+    try:
+        r = asyncio.run(asyncio.wait_for(_session(pair.ports.api_remote), 120.0))
+    finally:
+        mlog.log_unsubscribe()
+    # THEN integer parameters read and set as ints, and the whole list arrives in its first burst
+    store = ParamStore()
+    assert r["ctl_mode"] == 0 and r["seed"] == 7, r
+    assert set(r["ints"]) == {p.name for p in store.defs if p.integer} and r["ints"]["SAF_EN"] == 1
+    assert len(r["ints"]) + len(r["floats"]) == len(store) and abs(r["floats"]["SMC_EPS"] - 0.05) < 1e-7
+    assert not [t for t in said if "missed" in t], said
     # THEN attitude_euler at >= 20 Hz, float params read and set, offboard set_attitude tracked within 1.5 deg
     assert r["euler_hz"] >= 20.0, r
     assert abs(r["eps"] - 0.05) < 1e-7 and r["loss_t"] == 2.0

@@ -61,9 +61,9 @@ def test_qgc_connection_sequence(qgc):
     ack = [m for m in got if m.get_type() == "COMMAND_ACK" and m.command == mav.MAV_CMD_REQUEST_MESSAGE]
     assert av and ack and ack[0].result == mav.MAV_RESULT_ACCEPTED
     assert av[0].capabilities & mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-    assert av[0].capabilities & mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
+    assert av[0].capabilities & mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
 
-    # WHEN it downloads every parameter THEN all arrive, REAL32, indices 0..count-1, count stable
+    # WHEN it downloads every parameter THEN all arrive, typed as PX4 types them, indices 0..count-1, count stable
     _send(sock, tx, pair, tx.param_request_list_encode(sysid, 1))
     values: dict[int, object] = {}
 
@@ -77,7 +77,9 @@ def test_qgc_connection_sequence(qgc):
     assert values, "no PARAM_VALUE"
     count = next(iter(values.values())).param_count
     assert sorted(values) == list(range(count))
-    assert all(m.param_count == count and m.param_type == mav.MAV_PARAM_TYPE_REAL32 for m in values.values())
+    assert all(m.param_count == count for m in values.values())
+    types = {m.param_id: m.param_type for m in values.values()}
+    assert types["SMC_EPS"] == mav.MAV_PARAM_TYPE_REAL32 and types["CTL_MODE"] == mav.MAV_PARAM_TYPE_INT32
     names = {m.param_id for m in values.values()}
     assert {p.name for p in ctl_params.PARAMS} <= names          # every controller gain is a parameter
 

@@ -135,7 +135,8 @@ def test_every_command_is_acknowledged(g):
     assert g.rates[mav.MAVLINK_MSG_ID_ATTITUDE] == 10.0
     out = g.handle(cmd(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION), NOW)
     av = [o.msg for o in out if o.msg.get_type() == "AUTOPILOT_VERSION"][0]
-    assert av.capabilities & mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
+    assert av.capabilities & mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+    assert not av.capabilities & mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
 
 
 def test_mission_count_zero(g):
