@@ -42,7 +42,7 @@ CONTROLLERS = (*THESIS_CONTROLLERS, "robust")         # robust: the robust law o
 DEFAULT_CONTROLLER = "robust"        # what `gcs demo` and `gcs sitl` fly unless told otherwise (issue 14, goal 7)
 ABOUT = {"baseline": "the cascaded sliding-mode control alone, Sec. 3.1",
          "adaptive": "the thesis' adaptive NN on the sliding-mode control, Sec. 3.3",
-         "robust": "the sliding-mode control on the whole AB model with a composite moment estimate, issue #14"}
+         "robust": "the sliding-mode control on the whole AB model with a composite moment estimate, fcu.robust"}
 N_LINKS = 2                          # the fcu's nominal model: the thesis' 2-link arm
 
 

@@ -195,23 +195,18 @@ def _run(args: argparse.Namespace) -> int:
         print(f"  web viewer at {vs.web_url}")
     rec = vs.recorder("gcs")
     tel = rec.attach(TelemetryLogger) if rec is not None else None
-    if (note := vs.parts_note("gcs demo")) is not None:
-        print(f"  {note}")
     t0 = time.monotonic()
     grace = 0.0
     try:
         pair.start()
         with Vehicle("127.0.0.1", ports.api, hil.system_id(args.instance),
                      signing_key=signing_key(args)) as v:
-            print(f"  vehicle {v.sysid} up on udp 127.0.0.1:{ports.api}; flying the ~30 s profile "
-                  "(QGroundControl on UDP 14550 sees it live)")
-            sets = []
             for name, value in fscen.controller_params(args.controller).items():
                 got, refusal = v.param_set(name, value)
                 if refusal or got != value:
                     raise UserError(f"{name} {value:g} refused: {refusal or got}")
-                sets.append(f"{name} {value:g}, echoed {got:g}")
-            print(f"  controller: {fscen.describe(args.controller)} (PARAM_SET {'; '.join(sets)})")
+            print(f"  vehicle {v.sysid} up; flying the ~30 s profile with the {args.controller} controller "
+                  "(QGroundControl on UDP 14550 sees it live)")
             segs = fly_profile(v, tel=tel)
             nn_off = [s for s in v.statustexts if s.startswith("NN off")]
             a = v.last.get("GLOBAL_POSITION_INT")
@@ -225,11 +220,13 @@ def _run(args: argparse.Namespace) -> int:
         if args.tlog:
             print(f"  demo: tlog: {args.tlog}")
     report = _plant_report(traj, summary, segs)
-    print("\n  segment                              attitude RMS        joint RMS   (deg, against the target in force)"
-          "\n                                        true   fcu's view")
-    for s in segs:
-        print(f"  {s['from_s']:4.0f}-{s['to_s']:<4.0f} {s['what']:<30s} {s.get('att_rms_true_deg', math.nan):6.2f}   "
-              f"{s['att_rms_deg']:6.2f}   {s.get('joint_rms_true_deg', s['joint_rms_deg']):9.2f}")
+    print("  scoring: the same profile flown in-process on the clean plant gives each segment's bound", flush=True)
+    try:
+        clean: list[dict] | None = clean_reference(args.controller)
+    except Exception as exc:                      # the summary is still worth printing without its bounds
+        print(f"  (no bounds: the in-process reference failed: {type(exc).__name__}: {exc})")
+        clean = None
+    print(summary_table(segs, clean))
     if args.controller == "adaptive":
         print("  the adaptive NN stayed on for the whole flight" if not nn_off else
               f"  the fcu switched the NN off: {nn_off[0]}")
@@ -242,6 +239,52 @@ def _run(args: argparse.Namespace) -> int:
     if report:
         print(f"  {report}")
     return 0
+
+
+def bound(clean_deg: float) -> float:
+    """A segment's bound: what the clean plant flies (no realism) x 1.5, and at least 0.5 deg more (the margin
+    for wind, drag and sensor noise, and for steps sent within a poll of their time)."""
+    return max(1.5 * clean_deg, clean_deg + 0.5)
+
+
+def clean_reference(controller: str) -> list[dict]:
+    """Each segment's RMS on the clean plant: this profile flown in-process ("demo", realism off, the safety
+    envelope on as over the wire) with the same controller, scored as the flight is (`score_truth`)."""
+    from gcs import sim
+    from plant.state import Layout
+    r = sim.run("demo", controller, params={"SAF_EN": 1.0})
+    lay = Layout(r.q_cmd.shape[1])
+    segs = profile_segments()
+    score_truth(r.time_us, r.x[:, lay.quat], r.x[:, lay.q], segs)
+    return segs
+
+
+def summary_table(segs: list[dict], clean: list[dict] | None) -> str:
+    """The per-segment summary: attitude and joint RMS against the target in force (the plant's truth when it is
+    known, else the fcu's view), each beside its bound (`bound` of the clean plant's) and ok / high."""
+    def cell(v: float, ref: float | None) -> str:
+        if ref is None or not math.isfinite(ref):
+            return f"{v:6.2f}             "
+        b = bound(ref)
+        return f"{v:6.2f} / {b:5.2f} {'ok  ' if v <= b else 'high'}"
+
+    lines = ["", "  segment (s)                          attitude RMS (deg)    joint RMS (deg)",
+             "                                       flown / bound         flown / bound"]
+    n_ok = n = 0
+    for i, s in enumerate(segs):
+        att = s.get("att_rms_true_deg", s["att_rms_deg"])
+        q = s.get("joint_rms_true_deg", s["joint_rms_deg"])
+        ref = clean[i] if clean is not None and i < len(clean) else None
+        ra = None if ref is None else ref["att_rms_true_deg"]
+        rq = None if ref is None else ref["joint_rms_true_deg"]
+        lines.append(f"  {s['from_s']:4.0f}-{s['to_s']:<4.0f} {s['what']:<30s} {cell(att, ra)}  {cell(q, rq)}")
+        if ra is not None and rq is not None and math.isfinite(att) and math.isfinite(q):
+            n += 1
+            n_ok += att <= bound(ra) and q <= bound(rq)
+    if clean is not None:
+        lines.append(f"  bound: the clean plant's RMS (this profile flown in-process without realism) x 1.5, at least "
+                     f"+0.5 deg; {n_ok} of {n} segments within it")
+    return "\n".join(lines)
 
 
 def _plant_report(traj: Path, summary: Path, segs: list[dict]) -> str | None:
