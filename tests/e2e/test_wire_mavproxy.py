@@ -29,7 +29,7 @@ def test_mavproxy_heartbeat_params_set_and_attitude(tmp_path, procs):
         # MAVProxy first asks for "@PARAM/param.pck" over MAVLink FTP; the fcu has no files and says so at once
         # (NAK, file not found), so MAVProxy falls back to PARAM_REQUEST_LIST without its ~10 s FTP timeout
         t0 = time.monotonic()
-        p, _ = procs.start("mavproxy", [MAVPROXY, f"--master=udpin:127.0.0.1:{pair.ports.gcs_remote}"],
+        p, _ = procs.start("mavproxy", [MAVPROXY, f"--master=udpout:127.0.0.1:{pair.ports.gcs}"],  # the README's
                            capture=True, cwd=tmp_path, stdin=subprocess.PIPE)
         lines: queue.Queue[str] = queue.Queue()
         threading.Thread(target=lambda: [lines.put(ln) for ln in p.stdout], daemon=True).start()
