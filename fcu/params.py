@@ -233,6 +233,12 @@ def _deg(rad: float) -> str:
     return f"{math.degrees(rad):.4g}°"
 
 
+def span(p: ParamDef) -> str:
+    """A parameter's range as a person reads it: [0, 3.14159] rad (0° to 180°) for an angle in rad."""
+    unit = f" {p.unit}" if p.unit not in UNITLESS else ""
+    return f"[{p.min:g}, {p.max:g}]{unit}" + (f" ({_deg(p.min)} to {_deg(p.max)})" if p.unit == "rad" else "")
+
+
 def shown(p: ParamDef, value: float) -> str:
     """A value as every command shows it: with its unit, and an angle in rad also in degrees (2.0943952 rad (120°))."""
     text = f32_text(value)
@@ -256,11 +262,8 @@ def check(p: ParamDef, value: float | str) -> float:
         raise ValueError(f"{p.name}: refused non-finite value {v!r}")
     v = f32(v)
     if not (f32(p.min) <= v <= f32(p.max)):
-        span = f"[{p.min:g}, {p.max:g}]" + (f" {p.unit}" if p.unit not in UNITLESS else "")
-        if p.unit == "rad":
-            span += f" ({_deg(p.min)} to {_deg(p.max)})"
-        value = f"{v:g}" + (f" rad ({_deg(v)})" if p.unit == "rad" else "")
-        raise ValueError(f"{p.name}: {value} is out of range {span}")
+        unit = f" {p.unit}" if p.unit not in UNITLESS else ""       # ASCII, short: a STATUSTEXT holds 50 chars
+        raise ValueError(f"{p.name}: {v:g} is out of range [{p.min:g}, {p.max:g}]{unit}")
     if p.unit == "bool" and v not in (0.0, 1.0):
         raise ValueError(f"{p.name}: a switch takes 0 or 1, got {v:g}")
     if p.whole and v != int(v):

@@ -19,7 +19,7 @@ from fcu.ground.contract import (
     text_of,
 )
 from fcu.ground.params import GROUND_PARAMS
-from fcu.params import PARAMS, f32_text, shown
+from fcu.params import PARAMS, f32_text, shown, span
 from gcs import advice, sinks, watch
 from gcs.cli import UserError, about
 from gcs.client import API_PORT, Vehicle, add_signing_flag, quat_ned, result_name, signing_key
@@ -219,8 +219,9 @@ def _param_set(v: Vehicle, name: str, text: str) -> int:
     if refusal and "unknown parameter" in refusal:
         raise UserError(_unknown(name, UserError(refusal)))
     if refusal:
-        raise UserError(advice.explain(f"param set {name} {text}", "refused", refusal)
-                        + f" (in force: {name} = {f32_text(got)})")
+        p = BY_NAME.get(name)
+        in_force = f"{name} = {f32_text(got)}" if p is None else f"{name} = {shown(p, got)}; it takes {span(p)}"
+        raise UserError(advice.explain(f"param set {name} {text}", "refused", refusal) + f" (in force: {in_force})")
     print(f"{_param_line(name, got)}  (echoed)")
     return 0
 

@@ -119,10 +119,31 @@ def test_a_refused_value_has_no_stray_unit_and_angles_show_degrees() -> None:
     assert str(e.value) == "SMC_EPS: 0 is out of range [0.0001, 10]"
     with pytest.raises(ValueError) as e:
         fparams.validate("ARM_QMAX", 4)
-    assert str(e.value) == "ARM_QMAX: 4 rad (229.2°) is out of range [0, 3.14159] rad (0° to 180°)"
+    assert str(e.value) == "ARM_QMAX: 4 is out of range [0, 3.14159] rad" and len(str(e.value)) <= 50   # STATUSTEXT
+    assert fparams.span(fparams.BY_NAME["ARM_QMAX"]) == "[0, 3.14159] rad (0° to 180°)"
     assert "= 2.0943952 rad (120°)" in _param_line("ARM_QMAX", fparams.BY_NAME["ARM_QMAX"].default)
     assert "= 0.2617994 rad (15°)" in _param_line("NN_SUP_E_MAX", fparams.BY_NAME["NN_SUP_E_MAX"].default)
     assert "= 35 deg" in _param_line("SAF_TILT_MAX", 35.0)
+
+
+def test_a_refused_angle_parameter_is_explained_in_degrees(monkeypatch, capsys) -> None:
+    from gcs import commands
+
+    class FakeVehicle:                               # the vehicle's answers as gcs.client.Vehicle returns them
+        sysid, reason = 1, None
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def param_set(self, name, value):
+            return fparams.f32(fparams.BY_NAME[name].default), "ARM_QMAX: 4 is out of range [0, 3.14159] rad"
+
+    monkeypatch.setattr(commands, "connect", lambda args: FakeVehicle())
+    line = _err(["param", "set", "arm_qmax", "4"], capsys)
+    assert "(in force: ARM_QMAX = 2.0943952 rad (120°); it takes [0, 3.14159] rad (0° to 180°))" in line
 
 
 def test_an_unknown_case_reads_as_one_sentence() -> None:
