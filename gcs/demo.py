@@ -241,10 +241,15 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def bound(clean_deg: float) -> float:
-    """A segment's bound: what the clean plant flies (no realism) x 1.5, and at least 0.5 deg more (the margin
+#: The least margin of a segment's bound over the clean plant's RMS (deg): attitude, joints. The wind and drag of
+#: the plant's realism move the hanging arm too (~0.6 deg RMS in a hover whose clean figure is 0).
+MARGIN_DEG = {"att": 0.5, "joint": 1.0}
+
+
+def bound(clean_deg: float, what: str = "att") -> float:
+    """A segment's bound: what the clean plant flies (no realism) x 1.5, and at least MARGIN_DEG more (the margin
     for wind, drag and sensor noise, and for steps sent within a poll of their time)."""
-    return max(1.5 * clean_deg, clean_deg + 0.5)
+    return max(1.5 * clean_deg, clean_deg + MARGIN_DEG[what])
 
 
 def clean_reference(controller: str) -> list[dict]:
@@ -262,11 +267,11 @@ def clean_reference(controller: str) -> list[dict]:
 def summary_table(segs: list[dict], clean: list[dict] | None) -> str:
     """The per-segment summary: attitude and joint RMS against the target in force (the plant's truth when it is
     known, else the fcu's view), each beside its bound (`bound` of the clean plant's) and ok / high."""
-    def cell(v: float, ref: float | None) -> str:
+    def cell(v: float, ref: float | None, what: str) -> str:
         if ref is None or not math.isfinite(ref):
-            return f"{v:6.2f}             "
-        b = bound(ref)
-        return f"{v:6.2f} / {b:5.2f} {'ok  ' if v <= b else 'high'}"
+            return f"{v:6.2f}"
+        b = bound(ref, what)
+        return f"{v:6.2f} / {b:5.2f} {'ok' if v <= b else 'high'}"
 
     lines = ["", "  segment (s)                          attitude RMS (deg)    joint RMS (deg)",
              "                                       flown / bound         flown / bound"]
@@ -277,13 +282,14 @@ def summary_table(segs: list[dict], clean: list[dict] | None) -> str:
         ref = clean[i] if clean is not None and i < len(clean) else None
         ra = None if ref is None else ref["att_rms_true_deg"]
         rq = None if ref is None else ref["joint_rms_true_deg"]
-        lines.append(f"  {s['from_s']:4.0f}-{s['to_s']:<4.0f} {s['what']:<30s} {cell(att, ra)}  {cell(q, rq)}")
+        lines.append(f"  {s['from_s']:4.0f}-{s['to_s']:<4.0f} {s['what']:<30s} {cell(att, ra, 'att'):<19s}   "
+                     f"{cell(q, rq, 'joint')}")
         if ra is not None and rq is not None and math.isfinite(att) and math.isfinite(q):
             n += 1
-            n_ok += att <= bound(ra) and q <= bound(rq)
+            n_ok += att <= bound(ra, "att") and q <= bound(rq, "joint")
     if clean is not None:
         lines.append(f"  bound: the clean plant's RMS (this profile flown in-process without realism) x 1.5, at least "
-                     f"+0.5 deg; {n_ok} of {n} segments within it")
+                     f"+{MARGIN_DEG['att']:g} deg (joints +{MARGIN_DEG['joint']:g}); {n_ok} of {n} segments within it")
     return "\n".join(lines)
 
 

@@ -28,7 +28,7 @@ def test_gcs_demo_flies_the_profile_and_writes_its_recording(tmp_path, procs):
     assert "flying the ~30 s profile with the robust controller" in out
     assert not re.search(r"issue|#\d|kill -9|rrd merge|PARAM_SET", out), out
     # AND each segment's RMS stands beside its bound (the clean plant's, x 1.5 and at least +0.5 deg) with a verdict
-    rows = re.findall(r"^\s+\d+-\d+\s+.+?\s(\d+\.\d+) / +(\d+\.\d+) (ok|high)\s+(\d+\.\d+) / +(\d+\.\d+) (ok|high)$",
+    rows = re.findall(r"^\s+\d+-\d+\s+.+?\s(\d+\.\d+) / +(\d+\.\d+) (ok|high)\s+(\d+\.\d+) / +(\d+\.\d+) (ok|high)\s*$",
                       out, re.M)
     assert len(rows) == len(demo.PROFILE) - 1, out
     for att, b, v, q, bq, vq in rows:

@@ -9,6 +9,7 @@ from gcs import demo
 
 def test_the_bound_is_the_clean_plants_figure_with_a_margin() -> None:
     assert demo.bound(0.0) == 0.5 and demo.bound(1.0) == 1.5 and demo.bound(4.0) == 6.0
+    assert demo.bound(0.0, "joint") == 1.0 and demo.bound(4.0, "joint") == 6.0
 
 
 def test_the_clean_reference_scores_each_segment_and_is_within_its_own_bound() -> None:
@@ -27,7 +28,7 @@ def test_a_segment_beyond_its_bound_reads_high() -> None:
     flown = [{"from_s": 11.0, "to_s": 15.0, "what": "yaw 30 deg, level", "att_rms_true_deg": 10.38,
               "att_rms_deg": 10.0, "joint_rms_true_deg": 1.2, "joint_rms_deg": 1.2}]
     line = demo.summary_table(flown, ref).splitlines()[3]
-    assert "10.38 /  3.00 high" in line and "1.20 /  1.50 ok" in line
+    assert "10.38 /  3.00 high" in line and "1.20 /  2.00 ok" in line
     assert "0 of 1 segments within it" in demo.summary_table(flown, ref)
     # without a reference the figures stand alone, no verdict
     assert "ok" not in demo.summary_table(flown, None) and "high" not in demo.summary_table(flown, None)
