@@ -64,7 +64,7 @@ def test_refusals_name_the_fix(argv: list[str], says: str) -> None:
 @pytest.mark.parametrize("argv, says", [(["--realism", "maybe"], "expected on or off"),
                                         (["--seed", "-1"], "a seed is a whole number"),
                                         (["--wind", "1", "nan", "0"], "expected a finite number"),
-                                        (["--turbulence", "gale"], "invalid choice")])
+                                        (["--turbulence", "gale"], "unknown choice 'gale'")])
 def test_bad_values_are_usage_errors(capsys, argv: list[str], says: str) -> None:
     with pytest.raises(SystemExit) as exc:
         build_parser().parse_args(argv)
