@@ -2,7 +2,8 @@
 
 Every gain and setting of the control core is a parameter: name (<= 16 chars, the MAVLink param_id), default
 (thesis Eq. 4.5 / Table 4.6, or `docs/spec/control.md` where the thesis is silent), min, max, unit, one-line
-description and the thesis equation. All are floats (REAL32 on the wire; switches are 0/1). The control laws
+description and the thesis equation. Values are floats here; on the wire switches, modes and whole numbers are
+INT32 (PX4's bytewise encoding, `fcu.ground.params`) and the rest REAL32. The control laws
 never see a parameter name: `gains_from_params` is the only place names become gains. The kernels' gain vector
 is this table in its order, in SI units (a "deg" parameter is converted to rad): `fcu.layouts.GI` names its
 entries, so a new gain is one line here.
@@ -43,6 +44,13 @@ class ParamDef:
     unit: str
     description: str
     equation: str
+    whole: bool = False          # a whole number that is not a switch or a mode (a seed)
+
+    @property
+    def integer(self) -> bool:
+        """Served as MAV_PARAM_TYPE_INT32 (as PX4 serves its integer parameters): switches, modes, whole numbers;
+        every other parameter is REAL32."""
+        return self.whole or self.unit in ("bool", "enum")
 
 
 _AX_E = ("R", "P", "Y")        # outer loop: Euler roll, pitch, yaw
@@ -90,7 +98,7 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("NN_WMAX", 10.0, 1e-3, 1e4, "-", "projection bound W_M on ||W||_F", "3.42"),
     ParamDef("NN_VMAX", 10.0, 1e-3, 1e4, "-", "projection bound V_M on ||V||_F", "3.42"),
     ParamDef("NN_SEED", 0.0, 0.0, 16777216.0, "-", "seed of the initial hidden weights (an integer)",
-             "docs/spec/control.md"),
+             "docs/spec/control.md", whole=True),
     ParamDef("ALT_HOLD", 1.0, 0.0, 1.0, "bool", "a target without thrust holds altitude (1) or flies the "
              "open-loop trim thrust (0)", "docs/spec/control.md"),
     ParamDef("ALT_COS_MIN", 0.5, 0.1, 1.0, "-", "floor on cos(phi) cos(theta) in the trim thrust "
@@ -217,6 +225,28 @@ def f32_text(v: float) -> str:
     return repr(x)
 
 
+#: Units shown as nothing: a plain number, a switch, a mode.
+UNITLESS = ("-", "bool", "enum")
+
+
+def _deg(rad: float) -> str:
+    return f"{math.degrees(rad):.4g}°"
+
+
+def span(p: ParamDef) -> str:
+    """A parameter's range as a person reads it: [0, 3.14159] rad (0° to 180°) for an angle in rad."""
+    unit = f" {p.unit}" if p.unit not in UNITLESS else ""
+    return f"[{p.min:g}, {p.max:g}]{unit}" + (f" ({_deg(p.min)} to {_deg(p.max)})" if p.unit == "rad" else "")
+
+
+def shown(p: ParamDef, value: float) -> str:
+    """A value as every command shows it: with its unit, and an angle in rad also in degrees (2.0943952 rad (120°))."""
+    text = f32_text(value)
+    if p.unit in UNITLESS:
+        return text
+    return f"{text} {p.unit}" + (f" ({_deg(value)})" if p.unit == "rad" else "")
+
+
 def defaults(float32: bool = True) -> dict[str, float]:
     """Every parameter at its default, float32-rounded as on the wire unless told otherwise."""
     return {p.name: (f32(p.default) if float32 else p.default) for p in PARAMS}
@@ -232,10 +262,11 @@ def check(p: ParamDef, value: float | str) -> float:
         raise ValueError(f"{p.name}: refused non-finite value {v!r}")
     v = f32(v)
     if not (f32(p.min) <= v <= f32(p.max)):
-        raise ValueError(f"{p.name}: {v:g} is out of range [{p.min:g}, {p.max:g}] {p.unit}")
+        unit = f" {p.unit}" if p.unit not in UNITLESS else ""       # ASCII, short: a STATUSTEXT holds 50 chars
+        raise ValueError(f"{p.name}: {v:g} is out of range [{p.min:g}, {p.max:g}]{unit}")
     if p.unit == "bool" and v not in (0.0, 1.0):
         raise ValueError(f"{p.name}: a switch takes 0 or 1, got {v:g}")
-    if p.name == "NN_SEED" and v != int(v):
+    if p.whole and v != int(v):
         raise ValueError(f"{p.name}: a seed is an integer, got {v:g}")
     if p.unit == "enum" and v != int(v):
         raise ValueError(f"{p.name}: a mode is an integer, got {v:g}")

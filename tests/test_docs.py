@@ -13,7 +13,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 #: Written on sibling branches (the MAVSDK example and how a script waits); the README names them without a link.
 #: Empty this set once they are merged: the test then requires them like any other file.
-PENDING = {"docs/mavsdk.md"}
+PENDING: set[str] = set()
 #: Tests that build scratch source trees in a temporary folder: the paths they write are theirs, not the repository's.
 SCRATCH_TREES = {"tests/plant/runtime/test_cache.py", "tests/test_layers.py"}
 #: Where a repository path can start: the top-level folders, and `spec/` and `../shared/`, which the code used to cite

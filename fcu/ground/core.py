@@ -27,6 +27,7 @@ from fcu.ground.contract import (
     Out,
     text_of,
 )
+from fcu.ground.params import decode, encode, wire_type
 from fcu.ground.state import VehicleState
 from fcu.ground.streams import Telemetry
 from fcu.target import Target
@@ -120,12 +121,20 @@ class Ground(VehicleState):
         self.counters.setpoints += 1
         return []
 
+    def _position_target(self, m: Message, now: float, t_us: int) -> list[Out]:
+        """SET_POSITION_TARGET_*: a position, velocity or acceleration setpoint, which this vehicle does not fly
+        (attitude targets only); remembered, so that an OFFBOARD refusal can say what came instead."""
+        kind = setpoint_kind(int(m.type_mask))
+        self.note_other_setpoint(kind, now)
+        self.counters.refused_targets += 1
+        return self._drop(f"{kind} setpoints unsupported: attitude only", now)
+
     # -- parameters --
 
     def _param_value(self, i: int) -> Out:
         p = self.params.defs[i]
-        return Out(mav.MAVLink_param_value_message(p.name.encode(), self.params.values[p.name],
-                                                   mav.MAV_PARAM_TYPE_REAL32, len(self.params), i), "reply")
+        return Out(mav.MAVLink_param_value_message(p.name.encode(), encode(p, self.params.values[p.name]),
+                                                   wire_type(p), len(self.params), i), "reply")
 
     def _param_list(self, m: Message, now: float, t_us: int) -> list[Out]:
         return [self._param_value(i) for i in range(len(self.params))]
@@ -147,14 +156,17 @@ class Ground(VehicleState):
             self.counters.unknown_params += 1
             return self.refuse(f"unknown parameter {name}", now)
         i = self.params.index[name]
-        if m.param_type != mav.MAV_PARAM_TYPE_REAL32:
+        p = self.params.defs[i]
+        value = decode(m.param_type, m.param_value)       # REAL32 for any parameter; INT32 for an integer one
+        if value is None or (m.param_type == mav.MAV_PARAM_TYPE_INT32 and not p.integer):
             self.counters.refused_params += 1
-            return [self._param_value(i)] + self.refuse(f"{name}: type {m.param_type} refused (all REAL32)", now)
+            want = "INT32 or REAL32" if p.integer else "REAL32"
+            return [self._param_value(i)] + self.refuse(f"{name}: type {m.param_type} refused ({want})", now)
         if self.scenario_running:
             self.counters.refused_params += 1
             return [self._param_value(i)] + self.refuse(f"{name} not set: scenario running", now)
         try:
-            self.params.set(name, float(m.param_value))
+            self.params.set(name, value)
         except ValueError as exc:
             self.counters.refused_params += 1
             return [self._param_value(i)] + self.refuse(str(exc), now)
@@ -210,8 +222,21 @@ class Ground(VehicleState):
         return [m for mid in self.scheduler.due(tel) for m in reports.message(mid, tel, self)]
 
 
+def setpoint_kind(type_mask: int) -> str:
+    """What a SET_POSITION_TARGET_* sets (POSITION_TARGET_TYPEMASK): position, velocity or acceleration."""
+    if type_mask & 0b111 != 0b111:
+        return "position"
+    if type_mask & 0b111000 != 0b111000:
+        return "velocity"
+    if type_mask & 0b111000000 != 0b111000000:
+        return "acceleration"
+    return "yaw"
+
+
 _HANDLERS: dict[str, Callable[[Ground, object, float, int], list[Out]]] = {
     "SET_ATTITUDE_TARGET": Ground._set_attitude_target,
+    "SET_POSITION_TARGET_LOCAL_NED": Ground._position_target,
+    "SET_POSITION_TARGET_GLOBAL_INT": Ground._position_target,
     "COMMAND_LONG": commands.command,
     "COMMAND_INT": commands.command,
     "SET_MODE": commands.set_mode_message,

@@ -64,6 +64,7 @@ class VehicleState:
     q_joint: np.ndarray = field(default_factory=lambda: np.zeros(2))
     gripper: bool = False
     last_setpoint: float = -math.inf       # wall time of the last accepted SET_ATTITUDE_TARGET
+    last_other: tuple[str, float] | None = None   # the last setpoint of a kind it does not fly: kind, wall time
     in_flight: bool = True
     hil_lost: bool = False                 # the plant is silent (stall): heartbeat system_status CRITICAL
     hil_up: bool = False                   # paired with a plant that is not stalled (a pre-arm check)
@@ -101,6 +102,15 @@ class VehicleState:
 
     def setpoint_fresh(self, now: float) -> bool:
         return now - self.last_setpoint <= self.params.values["COM_OF_LOSS_T"]
+
+    def offboard_refusal(self, now: float) -> str:
+        """Why OFFBOARD is refused (no fresh attitude setpoint): what was received last, and when (<= 50 chars)."""
+        other = self.last_other
+        if other is not None and other[1] > self.last_setpoint:
+            return f"OFFBOARD refused: {other[0]} setpoint {now - other[1]:.1f} s ago"
+        if not math.isfinite(self.last_setpoint):
+            return "OFFBOARD refused: no attitude setpoint yet"
+        return f"OFFBOARD refused: attitude setpoint {now - self.last_setpoint:.1f} s old"
 
     def prearm_failure(self) -> tuple[int, str] | None:
         """Why the vehicle may not arm now (PREARM_* code, the STATUSTEXT), or None: a plant paired and heard and,
@@ -143,6 +153,10 @@ class VehicleState:
         self.thrust = thrust
         self.last_setpoint = now
 
+    def note_other_setpoint(self, kind: str, now: float) -> None:
+        """A setpoint of a kind it does not fly (position, velocity, ...) arrived at wall time now."""
+        self.last_other = (kind, now)
+
     def set_joint_targets(self, q: np.ndarray) -> None:
         self.q_joint = q
 
@@ -172,6 +186,7 @@ class VehicleState:
         self.q_joint = np.zeros(2)
         self.gripper = False
         self.last_setpoint = -math.inf
+        self.last_other = None
         self.terminated = False
         self.reset_pending = False
 
