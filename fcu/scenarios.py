@@ -123,10 +123,10 @@ class FlightScenario:
         Every controller of CONTROLLERS flies any scenario, listed in its file or not (one not listed with the
         file's common [params]); the file's `controllers` are the ones flown when none is named.
         """
-        if controller not in CONTROLLERS:
-            hint = did_you_mean(controller, CONTROLLERS)
+        if controller not in REGISTRY:
+            hint = did_you_mean(controller, list(REGISTRY))
             raise ValueError(f"unknown controller {controller!r}" + (f"; {hint}" if hint else "")
-                             + f" (the fcu flies: {', '.join(CONTROLLERS)})")
+                             + f" (the fcu flies: {', '.join(REGISTRY)})")
         p = dict(controller_params(controller))
         if self.thrust is None:
             p["ALT_HOLD"] = 1.0 if self.alt_hold else 0.0
@@ -195,11 +195,11 @@ def check(file: sf.ScenarioFile) -> None:
     """What the fcu refuses in a parsed file (ScenarioError, one line): unknown controllers, unknown parameters or
     values out of their range for some draw, an arm the fcu's nominal model does not have."""
     for i, c in enumerate(file.controllers):
-        if c not in CONTROLLERS:
-            hint = did_you_mean(c, CONTROLLERS, quote='"')
+        if c not in REGISTRY:
+            hint = did_you_mean(c, list(REGISTRY), quote='"')
             raise sf.ScenarioError(f'{file.source}: controllers[{i}]: unknown controller "{c}"'
                                    + (f"; {hint}" if hint else "")
-                                   + f" (the fcu flies: {', '.join(CONTROLLERS)})")
+                                   + f" (the fcu flies: {', '.join(REGISTRY)})")
     spec = file.spec
     entries = [(f"params.{k}", k, v) for k, v in spec["params"].items()]
     entries += [(f"params.{c}.{k}", k, v) for c, tbl in spec["controller_params"].items() for k, v in tbl.items()]

@@ -8,7 +8,6 @@ a line this module cannot read for sure (an option it does not know, --help) is 
 from __future__ import annotations
 
 import argparse
-import difflib
 import re
 import socket
 from pathlib import Path
@@ -16,6 +15,7 @@ from typing import NoReturn
 
 from fcu.ground.contract import GCS_REMOTE, Ports
 from plant.runtime import args as argtypes
+from plant.suggest import did_you_mean
 
 #: The shipped scenarios' names, in `plant.scenario_file.shipped_names()`'s order (a test keeps the two equal).
 SHIPPED: tuple[str, ...] = ("1", "2", "3", "4", "5", "6", "7", "payload", "stress-10xd2", "stress-dstep",
@@ -84,9 +84,9 @@ def cases_message(spec: str) -> str | None:
     for part in (p.strip() for p in spec.split(",")):
         if not part or part in CASE_NAMES or re.fullmatch(r"(\d+)\s*-\s*(\d+)", part):
             continue
-        near = difflib.get_close_matches(part, list(CASE_NAMES), n=3, cutoff=0.5)
-        return (f"--cases: unknown case {part!r}" + (f"; did you mean {' or '.join(near)}?" if near else "")
-                + f"; known: {', '.join(CASE_NAMES)} (and ranges like 1-7)")
+        hint = did_you_mean(part, list(CASE_NAMES), n=3)
+        return (f"--cases: unknown case {part!r}" + (f" ({hint})" if hint else "")
+                + f"; the cases: {', '.join(CASE_NAMES)}, and ranges like 1-7")
     return None
 
 

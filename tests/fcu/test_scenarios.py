@@ -112,9 +112,8 @@ def test_a_controller_is_one_registry_entry(monkeypatch):
     assert fs.params("other") == {"NN_ENABLE": 0.0, "SMC_KS1_R": 2.0, "ALT_HOLD": 1.0, "SAF_EN": 0.0}
     assert fs.gamma("other") is None
     assert fscen.describe("other") == "other (a test law)"
-    # AND a thesis-style entry is flown only where listed, a non-thesis one anywhere (as the robust law)
-    with pytest.raises(ValueError, match="is flown with baseline, not 'other'"):
-        fscen.of(sf.loads('name = "s"\ncontrollers = ["baseline"]\n').nominal()).params("other")
+    # AND it flies a file that does not list it too, with the file's common [params] (any controller flies any file)
+    assert fscen.of(sf.loads('name = "s"\ncontrollers = ["baseline"]\n').nominal()).params("other")["SMC_KS1_R"] == 2.0
     monkeypatch.setitem(fscen.REGISTRY, "other", fscen.Controller("other", "a test law", (("CTL_MODE", 1.0),), False))
     assert fscen.of(sf.loads('name = "s"\ncontrollers = ["baseline"]\n').nominal()).params("other")["CTL_MODE"] == 1.0
 

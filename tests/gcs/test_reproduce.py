@@ -47,14 +47,14 @@ def test_reproduce_adaptive_beats_baseline_in_cases_4_to_7(reproduced):
 
 
 def test_reproduce_prints_the_readme_table(reproduced):
-    # GIVEN the README's table of the 13 runs (the numbers `gcs reproduce` printed before the cases were files)
+    # GIVEN docs/results.md's table of the 13 runs (the numbers `gcs reproduce` printed before the cases were files)
     from pathlib import Path
     doc, _ = reproduced
-    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    table = (Path(__file__).resolve().parents[2] / "docs" / "results.md").read_text()
     ours = {}
-    for line in readme.splitlines():
+    for line in table.splitlines():
         cells = [c.strip() for c in line.strip("|").split("|")]
-        if len(cells) == 6 and (cells[0].isdigit() or cells[0].startswith("payload")):
+        if len(cells) == 8 and (cells[0].isdigit() or cells[0].startswith("payload")):
             for ctl, v in zip(cells[1].split(" / "), cells[3].split(" / "), strict=True):
                 ours[(cells[0].split()[0], ctl)] = v
     # THEN the shipped files fly them to the printed digit

@@ -12,7 +12,7 @@ from gcs import advice
 
 NOW = 100.0
 SET_OFF = (mav.MAV_CMD_DO_SET_MODE, 1, MAIN_OFFBOARD, 0)
-#: MAVSDK's offboard type masks (spec/modes.md): set_position_ned, set_velocity_ned; and an acceleration setpoint.
+#: MAVSDK's offboard type masks (docs/spec/modes.md): set_position_ned, set_velocity_ned; and an acceleration setpoint.
 POSITION, VELOCITY, ACCELERATION = 0x9F8, 0x9C7, 0xC3F
 
 
