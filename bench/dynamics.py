@@ -86,7 +86,7 @@ def main() -> None:
 
     def rk4_kernel() -> None:
         kernels.rk4_kernel(model.inertia6, model.link_R0, model.link_p, nopay, model.rotor, model.arm_act, model.g,
-                           model.gear_h, True, x, wc, tc, d3, dynamics.REALISM_OFF, dynamics.NO_WIND,
+                           model.contact, True, x, wc, tc, d3, dynamics.REALISM_OFF, dynamics.NO_WIND,
                            dynamics.FULL_EFFICIENCY, 0.0025, xo)
 
     def rk4_api() -> None:

@@ -108,12 +108,12 @@ def main() -> None:
 
     def rk4(n: int) -> None:
         for _ in range(n):
-            kernels.rk4_kernel(m.inertia6, m.link_R0, m.link_p, I_pay, m.rotor, m.arm_act, m.g, m.gear_h, True, x,
+            kernels.rk4_kernel(m.inertia6, m.link_R0, m.link_p, I_pay, m.rotor, m.arm_act, m.g, m.contact, True, x,
                                wc, tc, d3, off, no_wind, ones, 0.0025, xo)
 
     def rk4_realism(n: int) -> None:
         for _ in range(n):
-            kernels.rk4_kernel(m.inertia6, m.link_R0, m.link_p, I_pay, m.rotor, m.arm_act, m.g, m.gear_h, True, x,
+            kernels.rk4_kernel(m.inertia6, m.link_R0, m.link_p, I_pay, m.rotor, m.arm_act, m.g, m.contact, True, x,
                                wc, tc, d3, p, wind_W, eta, 0.0025, xo)
 
     off, no_wind, ones = C.pack(C.Realism()), np.zeros(3), np.ones(4)

@@ -59,13 +59,13 @@ def _control_loop(reps, G, V0, nI6, nR0, np_, nrotor, tau_max, I0, I0inv, m_tota
 
 
 @njit
-def _physics_loop(reps, I6, R0, p, I_pay, rotor, arm_act, g, gear_h, x0, wc, tc, d3, rp, wind, eta, dt) -> float:
+def _physics_loop(reps, I6, R0, p, I_pay, rotor, arm_act, g, cp, x0, wc, tc, d3, rp, wind, eta, dt) -> float:
     """reps plant_step_kernel calls from x0 with hover commands (each from the same state); returns a checksum."""
     xn = np.empty_like(x0)
     info = np.empty(3, np.int64)
     acc = 0.0
     for _ in range(reps):
-        plant_step_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, True, x0, wc, tc, d3, rp, wind, eta, dt, xn,
+        plant_step_kernel(I6, R0, p, I_pay, rotor, arm_act, g, cp, True, x0, wc, tc, d3, rp, wind, eta, dt, xn,
                           info)
         acc += xn[0]
     return acc
@@ -105,7 +105,7 @@ def main() -> int:
              int(geo[0]), int(geo[1]), int(geo[2]), vel16, arm32, tgt, MEAS.size(model.n_links), DIAG.size())
     hover = np.full(4, float(np.sqrt(model.m_total * model.g / (4 * model.rotor[0]))))
     pargs = (model.inertia6, model.link_R0, model.link_p, tl.I_pay_on * 0.0, model.rotor, model.arm_act, model.g,
-             model.gear_h, x, hover, np.zeros(model.n_links), tl.d3s[steps // 2].copy(), REALISM_OFF, NO_WIND,
+             model.contact, x, hover, np.zeros(model.n_links), tl.d3s[steps // 2].copy(), REALISM_OFF, NO_WIND,
              FULL_EFFICIENCY, DT_US * 1e-6)
     reps = steps
     _control_loop(10, *cargs)

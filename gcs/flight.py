@@ -38,12 +38,12 @@ C_SAT_ROTOR_PLANT, C_CONTACT, C_VEL_SAT, N_COUNTS = 0, 1, 2, 3
 
 
 @njit(cache=True)
-def flight_kernel(I6, R0, p, rotor, arm_act, g, gear_h, ground, I_pay_on, held, by_gripper, rp, wind_W, eta,
+def flight_kernel(I6, R0, p, rotor, arm_act, g, cp, ground, I_pay_on, held, by_gripper, rp, wind_W, eta,
                   dt_plant, G, V0, nI6, nR0, np_, nrotor, tau_max, I0, I0inv, m_total, grav, dt,
                   x0, s0, tgts, grips, d3s, n_core, Xs, Es, DGs, OMs, TCs, counts) -> int:
     """Fly len(tgts) steps from plant state x0 and controller state s0 (armed throughout, as `gcs.sim.run`).
 
-    Plant model (I6 .. gear_h, ground) as `plant_step_kernel` takes it, with the realism options rp, the wind and
+    Plant model (I6 .. cp, ground) as `plant_step_kernel` takes it, with the realism options rp, the wind and
     the rotor efficiencies held (off: `plant.dynamics.REALISM_OFF`, NO_WIND, FULL_EFFICIENCY); the payload's 6x6
     inertia I_pay_on, held on step k while held[k] (a schedule) or, with by_gripper, while the fcu's gripper channel
     holds; the fcu's gains G, V0 and nominal model (nI6 .. dt) as `wire_kernel` takes them; per step k the target
@@ -81,7 +81,7 @@ def flight_kernel(I6, R0, p, rotor, arm_act, g, gear_h, ground, I_pay_on, held, 
         s, sn = sn, s
         wc, tc, grip = decode_controls(controls, n)
         hold = grip if by_gripper else held[k]
-        plant_step_kernel(I6, R0, p, I_pay_on if hold else no_pay, rotor, arm_act, g, gear_h, ground, x, wc, tc,
+        plant_step_kernel(I6, R0, p, I_pay_on if hold else no_pay, rotor, arm_act, g, cp, ground, x, wc, tc,
                           d3s[k], rp, wind_W, eta, dt_plant, xn, info)
         if info[0] < 0:
             return -(k + 1)
@@ -195,7 +195,7 @@ def fly(tl: Timeline, gains: Gains, model: Model, x0: np.ndarray | None = None,
     s0 = ctl.initial_state(nom.model.n_links).x
     t0 = time.perf_counter()
     done = flight_kernel(model.inertia6, model.link_R0, model.link_p, model.rotor, model.arm_act, model.g,
-                         model.gear_h, True, tl.I_pay_on, tl.held, tl.by_gripper, REALISM_OFF, NO_WIND,
+                         model.contact, True, tl.I_pay_on, tl.held, tl.by_gripper, REALISM_OFF, NO_WIND,
                          FULL_EFFICIENCY, DT_US * 1e-6,
                          gains.packed, gains.V0, *nom.kernel_args(ctl.DT), x0, s0, tl.tgts, tl.grips, tl.d3s,
                          MEAS.size(model.n_links), Xs, Es, DGs, OMs, TCs, counts)  # type: ignore[call-arg]

@@ -148,7 +148,7 @@ def _advance(model: Model, xa: np.ndarray, wc: np.ndarray, tc: np.ndarray, d3: n
     out = np.empty_like(xa)
     info = np.empty(3, dtype=np.int64)
     kernels.plant_step_kernel(model.inertia6, model.link_R0, model.link_p, I_pay, model.rotor, model.arm_act,
-                              model.g, model.gear_h, ground, xa, wc, tc, d3, REALISM_OFF, NO_WIND, FULL_EFFICIENCY,
+                              model.g, model.contact, ground, xa, wc, tc, d3, REALISM_OFF, NO_WIND, FULL_EFFICIENCY,
                               dt_us * 1e-6, out, info)
     contact, sat_r, sat_j = int(info[0]), int(info[1]), int(info[2])
     if contact < 0:

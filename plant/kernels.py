@@ -335,15 +335,17 @@ def deriv_kernel(I6, R0, p, I_pay, rotor, arm_act, g, x, omega_c, tau_c, delta, 
 
 
 @njit(cache=True)
-def rk4_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, omega_c, tau_c, delta3, rp, wind_W, eta, dt,
+def rk4_kernel(I6, R0, p, I_pay, rotor, arm_act, g, cp, ground, x, omega_c, tau_c, delta3, rp, wind_W, eta, dt,
                xout):
     """One fixed RK4 step of dt with commands held (zero-order hold); delta3 = Delta at t, t+dt/2, t+dt.
 
     rp, wind_W, eta: the realism options, the wind and the rotor efficiencies, held over the step (`deriv_kernel`).
 
-    Renormalises the quaternion. With `ground`, the base cannot pass below gear_h: on contact it stops (no
-    bounce; linear velocity and body rates zeroed) and rests until thrust lifts it. Returns 1 on contact, 0 in
-    the air, -1 if the new state is not finite (the step diverged).
+    Renormalises the quaternion. Then the contacts (`plant.contact.resolve`, options cp: `plant.model.Model.contact`):
+    with `ground`, the landing gear, the rotor hubs, the links' tips and a held payload meet the ground at z = 0
+    (inelastic impulses with friction, penetration projected out); at any height the joints meet their stops. A step
+    that meets neither is the free-flight step, untouched. Returns 1 with a point on the ground, 0 without, -1 if the
+    new state is not finite (the step diverged).
     """
     m = x.shape[0]
     k1 = np.empty(m)
@@ -369,18 +371,11 @@ def rk4_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, omega_c, 
     for i in range(m):
         if not math.isfinite(xout[i]):
             return -1                                              # diverged: the caller raises
-    contact = 0
-    if ground and xout[X.P_W + 2] <= gear_h:
-        contact = 1
-        xout[X.P_W + 2] = gear_h
-        for r in range(3):
-            xout[X.V_W + r] = 0.0
-            xout[X.W_B + r] = 0.0
-    return contact
+    return _contact.resolve(I6, R0, p, I_pay, g, ground, cp, xout)
 
 
 @njit(cache=True)
-def plant_step_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, omega_c, tau_c, delta3, rp, wind_W, eta,
+def plant_step_kernel(I6, R0, p, I_pay, rotor, arm_act, g, cp, ground, x, omega_c, tau_c, delta3, rp, wind_W, eta,
                       dt, xout, info):
     """`rk4_kernel` with the commands clipped first: omega_c to [0, omega_max], tau_c to [-tau_max, tau_max].
 
@@ -411,7 +406,7 @@ def plant_step_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, om
             t = -tmax
             sat_j += 1
         tc[i] = t
-    info[0] = rk4_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, wc, tc, delta3, rp, wind_W, eta, dt,
+    info[0] = rk4_kernel(I6, R0, p, I_pay, rotor, arm_act, g, cp, ground, x, wc, tc, delta3, rp, wind_W, eta, dt,
                          xout)
     info[1] = sat_r
     info[2] = sat_j
@@ -429,3 +424,8 @@ def specific_force(x: np.ndarray, x_prev: np.ndarray, dt: float, g: float, out: 
     a2 = (x[X.V_W + 2] - x_prev[X.V_W + 2]) / dt + g
     for r in range(3):
         out[r] = R[0, r] * a0 + R[1, r] * a1 + R[2, r] * a2
+
+
+# Last: plant.contact builds on ab_kernel; rk4_kernel reads it as a module attribute, which numba resolves when it
+# compiles.
+from plant import contact as _contact  # noqa: E402

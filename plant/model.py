@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -53,12 +54,16 @@ class Model:
     omega_max: float                  # rad/s
     tau_max: float                    # N m
     gear_h: float                     # m
+    gear_w: float = VALUES["gear_w"]          # m
+    mu_ground: float = VALUES["mu_ground"]    # -
+    q_stop: float = VALUES["q_stop"]          # rad, every joint's stops at +-q_stop
     # derived
     link_R0: np.ndarray = field(init=False, repr=False)   # (N, 3, 3)
     link_p: np.ndarray = field(init=False, repr=False)    # (N, 3)
     inertia6: np.ndarray = field(init=False, repr=False)  # (N+1, 6, 6) spatial inertias about link origins, Eq. 2.4
     rotor: np.ndarray = field(init=False, repr=False)     # [b, d, K_d, I_r, k_i, omega_max]
     arm_act: np.ndarray = field(init=False, repr=False)   # [wn, zeta, tau_max]
+    contact: np.ndarray = field(init=False, repr=False)   # packed ground contact and joint stops (plant.contact)
 
     @staticmethod
     def build(
@@ -75,7 +80,8 @@ class Model:
             link_mass = [VALUES["m1"], VALUES["m2"]]
         if link_length is None:
             link_length = [VALUES["L1"], VALUES["L2"]]
-        names = ("b", "d", "K_d", "I_r", "k_i", "wn_arm", "zeta_arm", "g", "omega_max", "tau_max", "gear_h")
+        names = ("b", "d", "K_d", "I_r", "k_i", "wn_arm", "zeta_arm", "g", "omega_max", "tau_max", "gear_h",
+                 "gear_w", "mu_ground", "q_stop")
         unknown = set(kw) - set(names)
         if unknown:
             raise ValueError(f"unknown model parameter(s): {sorted(unknown)}; known: {list(names)}")
@@ -100,6 +106,12 @@ class Model:
         for name in ("b", "d", "K_d", "I_r", "k_i", "wn_arm", "zeta_arm", "omega_max", "tau_max", "gear_h"):
             _finite_positive(name, getattr(self, name))
         _finite_positive("g", self.g, allow_zero=True)
+        from plant.contact import pack as contact_pack  # here: plant.contact builds on the kernels, they on this
+        _finite_positive("gear_w", self.gear_w, allow_zero=True)
+        _finite_positive("mu_ground", self.mu_ground, allow_zero=True)
+        _finite_positive("q_stop", self.q_stop)
+        if self.q_stop > math.pi:
+            raise ValueError(f"q_stop must be at most pi rad (a stop beyond it is no stop), got {self.q_stop!r}")
         n = lm.size
         R0 = np.empty((n, 3, 3))
         p = np.zeros((n, 3))
@@ -115,7 +127,9 @@ class Model:
         for k, v in (("I_b", I_b), ("link_mass", lm), ("link_length", ll), ("link_R0", R0), ("link_p", p),
                      ("inertia6", I6),
                      ("rotor", np.array([self.b, self.d, self.K_d, self.I_r, self.k_i, self.omega_max])),
-                     ("arm_act", np.array([self.wn_arm, self.zeta_arm, self.tau_max]))):
+                     ("arm_act", np.array([self.wn_arm, self.zeta_arm, self.tau_max])),
+                     ("contact", contact_pack(np.full(n, self.q_stop), ll, self.gear_h, self.gear_w, self.d,
+                                              self.mu_ground))):
             v.setflags(write=False)
             object.__setattr__(self, k, v)
 

@@ -36,7 +36,11 @@ PARAMETERS: tuple[Param, ...] = (
     Param("zeta_arm", 1.0, "-", "Table 4.1", "arm actuator damping ratio, Eq. 4.2"),
     Param("omega_max", 1600.0, "rad/s", "spec: HIL contract", "largest rotor speed command"),
     Param("tau_max", 5.0, "N m", "spec: HIL contract", "largest joint torque command"),
-    Param("gear_h", 1.1, "m", "spec: ground", "landing-gear height: lowest base altitude"),
+    Param("gear_h", 1.1, "m", "spec: ground", "landing-gear height: the feet's depth below the body origin"),
+    Param("gear_w", 0.25, "m", "spec: ground", "landing-gear half-spread: feet at body [+-w, +-w, -gear_h]"),
+    Param("mu_ground", 0.8, "-", "spec: ground", "Coulomb friction coefficient of every contact with the ground"),
+    Param("q_stop", 2.6179938779914944, "rad", "spec: joint stops",
+          "mechanical stop of every joint at +-150 deg (outside the fcu's +-120 deg command limit)"),
 )
 
 VALUES: dict[str, float] = {p.name: p.value for p in PARAMETERS}

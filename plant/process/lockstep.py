@@ -80,7 +80,7 @@ def measure_kernel(x, n, accel_B, rp, seed, rs, t_us, err, stats, quat32, rates3
 
 
 @njit(cache=True)
-def lockstep_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, controls, delta3, rp, seed, rs_in, t_us,
+def lockstep_kernel(I6, R0, p, I_pay, rotor, arm_act, g, cp, ground, x, controls, delta3, rp, seed, rs_in, t_us,
                     dt, xout, rs_out, accel, wind_ned, omega_rx, stats, info):
     """The plant's step in one call: decode the fcu's float32 controls (`decode_controls`); the realism's part of
     the step (`plant.realism.config.advance_step` at altitude x_z: the wind, NED, into wind_ned, and the rotor
@@ -95,7 +95,7 @@ def lockstep_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, cont
     RC.advance_step(rp, seed, rs_out, t_us, x[X.P_W + 2], wc, rs_out, wind_ned, omega_rx, eta)
     wind_W = np.empty(3)
     RW.wind_ned_to_nwu(wind_ned, wind_W)
-    kernels.plant_step_kernel(I6, R0, p, I_pay, rotor, arm_act, g, gear_h, ground, x, omega_rx, tc, delta3, rp, wind_W,
+    kernels.plant_step_kernel(I6, R0, p, I_pay, rotor, arm_act, g, cp, ground, x, omega_rx, tc, delta3, rp, wind_W,
                               eta, dt, xout, info)
     if info[0] >= 0:
         kernels.specific_force(xout, x, dt, g, accel)
@@ -193,7 +193,7 @@ class PlantCore:
         self.holding = I_p is not NO_PAYLOAD           # over this step (the recorder's row of t_k says so)
         out = np.empty_like(self.x)
         info = self._info
-        lockstep_kernel(m.inertia6, m.link_R0, m.link_p, I_p, m.rotor, m.arm_act, m.g, m.gear_h, self.plant.ground,
+        lockstep_kernel(m.inertia6, m.link_R0, m.link_p, I_p, m.rotor, m.arm_act, m.g, m.contact, self.plant.ground,
                         self.x, controls, self.plant.delta3(self.t_us), self.rp, self.seed, self.rs, self.t_us,
                         self._dt, out, self._rs_next, self._accel_B, self.wind_ned, self.omega_rx, self.stats, info)
         if info[0] < 0:

@@ -17,10 +17,10 @@ _ROOT = Path(__file__).resolve().parents[2]
 #: tests/plant/runtime/test_cache.py checks that every module defining an njit function or a layout is listed
 #: (fcu/params.py: the gain vector's order is the table's).
 KERNEL_SOURCES: tuple[str, ...] = (
-    "plant/layout.py", "plant/state.py", "plant/frames.py", "plant/kernels.py", "plant/hil/contract.py",
-    "plant/process/lockstep.py", "plant/realism/rng.py", "plant/realism/noise.py", "plant/realism/wind.py",
-    "plant/realism/drag.py", "plant/realism/faults.py", "plant/realism/config.py", "fcu/params.py", "fcu/layouts.py",
-    "fcu/kernels.py", "fcu/robust.py", "gcs/flight.py",
+    "plant/layout.py", "plant/state.py", "plant/frames.py", "plant/kernels.py", "plant/contact.py",
+    "plant/hil/contract.py", "plant/process/lockstep.py", "plant/realism/rng.py", "plant/realism/noise.py",
+    "plant/realism/wind.py", "plant/realism/drag.py", "plant/realism/faults.py", "plant/realism/config.py",
+    "fcu/params.py", "fcu/layouts.py", "fcu/kernels.py", "fcu/robust.py", "gcs/flight.py",
 )
 
 #: rerun logs a warning for every footerless part file we write on purpose (gcs merges them), and an error per

@@ -43,3 +43,17 @@ def config(quat_wxyz: np.ndarray, q: np.ndarray, p: np.ndarray | None = None) ->
     p = np.zeros(3) if p is None else p
     w, x, y, z = quat_wxyz
     return np.concatenate([p, [x, y, z, w], q])
+
+
+def energy(model: Model, x: np.ndarray, pm: pin.Model | None = None, pd: pin.Data | None = None) -> float:
+    """Pinocchio's mechanical energy of plant state x (J): kinetic + gravitational, ground at z = 0 (no payload)."""
+    from plant.frames import R_from_quat
+    from plant.state import Layout
+
+    if pm is None or pd is None:
+        pm, pd = build(model)
+    lay = Layout(model.n_links)
+    R = R_from_quat(x[lay.quat])
+    qpin = config(x[lay.quat], x[lay.q], x[lay.p_W])
+    v = np.concatenate([R.T @ x[lay.v_W], x[lay.w_B], x[lay.q_dot]])
+    return float(pin.computeKineticEnergy(pm, pd, qpin, v) + pin.computePotentialEnergy(pm, pd, qpin))
