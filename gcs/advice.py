@@ -18,6 +18,10 @@ ADVICE: tuple[tuple[str, str], ...] = (
     (r"Arming denied: no attitude", "the plant has not sent a state yet: wait a second and arm again"),
     (r"Arming denied: tilt", "the vehicle is tilted beyond SAF_PREARM_TILT: after a crash, `gcs reset` returns it "
                              "to its start state"),
+    (r"Arming denied: joint \d at", "a joint rests beyond ARM_QMAX (on its mechanical stop after a crash): "
+                                    "`gcs reset` returns the vehicle to its start state"),
+    (r"Arming denied: .* on the ground", "the vehicle does not stand on its landing gear (the arm or a rotor is on "
+                                         "the ground): `gcs reset` returns it to its start state"),
     (r"reset refused: armed", "disarm first (gcs disarm; in flight it needs --force), or reset anyway: "
                               "gcs reset --force"),
     (r"unknown parameter", "`gcs param list` shows every name"),

@@ -58,7 +58,9 @@ MSG_ID_MAX = 2**24 - 1               # MAVLink 2 message ids are 24 bits
 N_ACTUATORS = 6                      # MAV_CMD_DO_SET_ACTUATOR's value slots (param1..param6)
 
 #: COMMAND_ACK.result_param2 of a refused arming: why (the STATUSTEXT says it in words).
-PREARM_TILT, PREARM_NO_PLANT, PREARM_NO_ATTITUDE = 1, 2, 3
+PREARM_TILT, PREARM_NO_PLANT, PREARM_NO_ATTITUDE, PREARM_JOINT, PREARM_CONTACT = 1, 2, 3, 4, 5
+#: m: a rotor hub, link tip or payload this close to the ground (or below) touches it: no take-off from there.
+CONTACT_TOL_M = 0.02
 
 #: SYS_STATUS bits this vehicle has (MAV_SYS_STATUS_SENSOR): sensors from the plant, the control it runs.
 SENSORS_HIL = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL

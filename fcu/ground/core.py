@@ -19,11 +19,14 @@ from pymavlink.dialects.v20 import common as mav
 
 from fcu.ground import commands, ftp, streams
 from fcu.ground.contract import (
+    CONTACT_TOL_M,
     MAIN_OFFBOARD,
     MAIN_STABILIZED,
     MASK_IGNORE_ATTITUDE,
     MASK_IGNORE_RATES,
     MASK_IGNORE_THRUST,
+    PREARM_CONTACT,
+    PREARM_JOINT,
     PREARM_NO_ATTITUDE,
     PREARM_NO_PLANT,
     PREARM_TILT,
@@ -37,9 +40,11 @@ from fcu.ground.contract import (
 from fcu.ground.params import ParamStore
 from fcu.ground.streams import StreamScheduler, Telemetry
 from fcu.target import Target
+from plant import contact
 from plant.frames import euler_from_quat, quat_from_euler
 from plant.hil import contract as hil
 from plant.hil.messages import Message
+from plant.model import Model, default_model
 
 
 @dataclass
@@ -89,6 +94,7 @@ class Ground:
     events: list[str] = field(default_factory=list)     # texts for the shell's console log
     _target_key: tuple | None = None                    # what `target()` last built its Target from
     _target: Target | None = None
+    vehicle: Model = field(default_factory=default_model)   # the nominal geometry the pre-arm contact check uses
 
     # -- what the controller tracks --
 
@@ -210,7 +216,9 @@ class Ground:
 
     def prearm_failure(self) -> tuple[int, str] | None:
         """Why the vehicle may not arm now (PREARM_* code, the STATUSTEXT), or None: a plant paired and heard and,
-        with the safety envelope on, the vehicle upright (tilt within SAF_PREARM_TILT)."""
+        with the safety envelope on, every joint within its command limit (ARM_QMAX), the vehicle upright (tilt
+        within SAF_PREARM_TILT) and standing on its landing gear: no rotor hub, link or end effector on the ground
+        (within CONTACT_TOL_M of it, from the measured altitude, attitude and joints and the nominal geometry)."""
         if not self.hil_up or self.hil_lost:
             return PREARM_NO_PLANT, "Arming denied: no plant (HIL link down)"
         if self.params.values["SAF_EN"] < 0.5:
@@ -218,10 +226,22 @@ class Ground:
         tel = self.scheduler.last
         if tel is None:
             return PREARM_NO_ATTITUDE, "Arming denied: no attitude yet"
+        q = np.asarray(tel.meas.arm[:self.n_links], dtype=float)
+        qmax = self.params.values["ARM_QMAX"]
+        for i, qi in enumerate(q):
+            if not abs(qi) <= qmax + 1e-6:
+                return PREARM_JOINT, (f"Arming denied: joint {i + 1} at {math.degrees(qi):.0f} deg, beyond "
+                                      f"+-{math.degrees(qmax):.0f} deg")
         tilt = math.degrees(tilt_of(tel.quat))
         limit = self.params.values["SAF_PREARM_TILT"]
         if tilt > limit:
             return PREARM_TILT, f"Arming denied: tilt {tilt:.0f} deg > {limit:.0f} deg"
+        z = tel.meas.alt * 1e-3 - hil.HOME_ALT_M
+        h = contact.point_heights(self.vehicle, tel.quat, z, q)
+        names = contact.point_names(self.n_links)
+        for j in range(4, len(names)):              # the feet are what it stands on
+            if h[j] <= CONTACT_TOL_M:
+                return PREARM_CONTACT, f"Arming denied: {names[j]} on the ground"
         return None
 
     # -- parameters --

@@ -15,7 +15,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from fcu import controller as ctl
 from fcu import kernels, scenarios
-from fcu.ground import signing
+from fcu.ground import signing, streams
 from fcu.ground.contract import API_PORT, API_REMOTE, GCS_PORT, GCS_REMOTE, Out
 from fcu.ground.core import Ground
 from fcu.ground.streams import Telemetry
@@ -320,6 +320,9 @@ class FcuProcess:
         tel = Telemetry(meas.time_us, meas, core[:4], omega_c, tau_c, diag.nn_delta, self.load,
                         diag.euler_target if limited else None, diag.cut, bool(diag.nn_active))
         msgs = g.streams(tel)
+        if diag.cut_tripped and not any(m.get_msgId() == mavlink2.MAVLINK_MSG_ID_ATTITUDE for m in msgs):
+            # the attitude the failure detector judged, beside its text: the tilt the telemetry shows is the cut's
+            msgs = msgs + streams.message(mavlink2.MAVLINK_MSG_ID_ATTITUDE, tel, g)
         if msgs:
             self.gs.stream(msgs, time.monotonic())
 
