@@ -52,6 +52,9 @@ CP_HEAD = 5
 ITERS = 60                # Gauss-Seidel sweeps (a handful of contacts converge long before)
 MARGIN_M = 1e-4           # m: a point this close above the ground is a contact (it can only be pushed, not pulled)
 MARGIN_Q = 1e-4           # rad: a joint this close to its stop is at the stop (the same)
+SUBSTEPS = 8              # RK4 sub-steps of a step that starts near the ground or a stop (`near`)
+NEAR_M = 0.5              # m: "near the ground": the bounding sphere of every point within this of it
+NEAR_Q = 0.1              # rad: "near a stop"
 MAX_ROWS = 64
 
 
@@ -146,6 +149,25 @@ def lowest_point(R0, p, cp, I_pay, x) -> float:
         h = x[X.P_W + 2] + R[2, 0] * pts[j, 0] + R[2, 1] * pts[j, 1] + R[2, 2] * pts[j, 2]
         low = min(low, h)
     return low
+
+
+@njit(cache=True)
+def near(I_pay, ground, cp, x) -> bool:
+    """Whether state x starts a step near a contact: a joint within NEAR_Q of its stop, or (with ground) the body
+    origin within the farthest point's reach + NEAR_M of the ground. No allocation: every free-flight step asks."""
+    n = (x.shape[0] - X.SIZE) // X.SIZE_N
+    arm = 0.0
+    for i in range(n):
+        qi = x[X.Q + i]
+        if not (cp[CP_HEAD + 3 * i] + NEAR_Q < qi < cp[CP_HEAD + 3 * i + 1] - NEAR_Q):
+            return True
+        arm += cp[CP_HEAD + 3 * i + 2]
+    if not ground:
+        return False
+    mp = I_pay[3, 3]
+    if mp > 0.0:
+        arm += math.sqrt(I_pay[2, 4] ** 2 + I_pay[0, 5] ** 2 + I_pay[1, 3] ** 2) / mp
+    return x[X.P_W + 2] <= max(cp[CP_REACH], arm) + NEAR_M
 
 
 @njit(cache=True)
@@ -340,11 +362,11 @@ def resolve(I6, R0, p, I_pay, g, ground, cp, x) -> int:  # noqa: C901
             d[0], d[1], d[2] = R[ax, 0], R[ax, 1], R[ax, 2]
             _jac_row(pts[j], link[j], Rl, ol, d, J[3 * c + a])
         pen[3 * c] = depth[c]                           # < 0: within the margin, above the ground
-    for s in range(n_stop):
-        r = 3 * n_hit + s
-        J[r, 6 + stop_i[s]] = stop_s[s]
-        lo, hi = cp[CP_HEAD + 3 * stop_i[s]], cp[CP_HEAD + 3 * stop_i[s] + 1]
-        pen[r] = (x[iq + stop_i[s]] - hi) if stop_s[s] < 0.0 else (lo - x[iq + stop_i[s]])
+    for si in range(n_stop):
+        r = 3 * n_hit + si
+        J[r, 6 + stop_i[si]] = stop_s[si]
+        lo, hi = cp[CP_HEAD + 3 * stop_i[si]], cp[CP_HEAD + 3 * stop_i[si] + 1]
+        pen[r] = (x[iq + stop_i[si]] - hi) if stop_s[si] < 0.0 else (lo - x[iq + stop_i[si]])
 
     W = np.empty((m, m))
     inverse_inertia(I6, R0, p, I_pay, x[iq:iq + n], W)

@@ -344,9 +344,39 @@ def rk4_kernel(I6, R0, p, I_pay, rotor, arm_act, g, cp, ground, x, omega_c, tau_
     Renormalises the quaternion. Then the contacts (`plant.contact.resolve`, options cp: `plant.model.Model.contact`):
     with `ground`, the landing gear, the rotor hubs, the links' tips and a held payload meet the ground at z = 0
     (inelastic impulses with friction, penetration projected out); at any height the joints meet their stops. A step
-    that meets neither is the free-flight step, untouched. Returns 1 with a point on the ground, 0 without, -1 if the
-    new state is not finite (the step diverged).
+    that starts near neither (`plant.contact.near`) is the free-flight step, untouched; one that starts near them
+    is taken as `plant.contact.SUBSTEPS` sub-steps, each with its contacts (Delta interpolated linearly between the
+    three given), so that a link whipped by an impact is integrated finely enough to keep its energy. Returns 1 with
+    a point on the ground, 0 without, -1 if the new state is not finite (the step diverged).
     """
+    if not _contact.near(I_pay, ground, cp, x):
+        if _rk4_free(I6, R0, p, I_pay, rotor, arm_act, g, x, omega_c, tau_c, delta3, rp, wind_W, eta, dt, xout) < 0:
+            return -1                                              # diverged: the caller raises
+        return _contact.resolve(I6, R0, p, I_pay, g, ground, cp, xout)
+    ns = _contact.SUBSTEPS
+    xa = x.copy()
+    d3 = np.empty((3, 3))
+    contact = 0
+    for j in range(ns):
+        for a in range(3):
+            f = (j + 0.5 * a) / ns                                  # the sub-step's stage times, 0..1 of the step
+            for r in range(3):
+                if f <= 0.5:
+                    d3[a, r] = delta3[0, r] + 2.0 * f * (delta3[1, r] - delta3[0, r])
+                else:
+                    d3[a, r] = delta3[1, r] + (2.0 * f - 1.0) * (delta3[2, r] - delta3[1, r])
+        if _rk4_free(I6, R0, p, I_pay, rotor, arm_act, g, xa, omega_c, tau_c, d3, rp, wind_W, eta, dt / ns,
+                     xout) < 0:
+            return -1
+        contact = _contact.resolve(I6, R0, p, I_pay, g, ground, cp, xout)
+        for i in range(xa.shape[0]):
+            xa[i] = xout[i]
+    return contact
+
+
+@njit(cache=True)
+def _rk4_free(I6, R0, p, I_pay, rotor, arm_act, g, x, omega_c, tau_c, delta3, rp, wind_W, eta, dt, xout) -> int:
+    """The free RK4 step of `rk4_kernel` (no contact), quaternion renormalised: 0, or -1 if not finite."""
     m = x.shape[0]
     k1 = np.empty(m)
     k2 = np.empty(m)
@@ -370,8 +400,8 @@ def rk4_kernel(I6, R0, p, I_pay, rotor, arm_act, g, cp, ground, x, omega_c, tau_
         xout[X.QUAT + i] /= nq
     for i in range(m):
         if not math.isfinite(xout[i]):
-            return -1                                              # diverged: the caller raises
-    return _contact.resolve(I6, R0, p, I_pay, g, ground, cp, xout)
+            return -1
+    return 0
 
 
 @njit(cache=True)

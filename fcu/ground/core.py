@@ -230,8 +230,8 @@ class Ground:
         qmax = self.params.values["ARM_QMAX"]
         for i, qi in enumerate(q):
             if not abs(qi) <= qmax + 1e-6:
-                return PREARM_JOINT, (f"Arming denied: joint {i + 1} at {math.degrees(qi):.0f} deg, beyond "
-                                      f"+-{math.degrees(qmax):.0f} deg")
+                return PREARM_JOINT, (f"Arming denied: joint {i + 1} at {math.degrees(qi):.0f} deg > "
+                                      f"{math.degrees(qmax):.0f} deg")
         tilt = math.degrees(tilt_of(tel.quat))
         limit = self.params.values["SAF_PREARM_TILT"]
         if tilt > limit:

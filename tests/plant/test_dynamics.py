@@ -157,7 +157,7 @@ def test_ground_stops_the_fall_and_thrust_lifts_off(model: Model) -> None:
     lay = Layout(model.n_links)
     x = initial_state(model, on_ground=True)
     r = dynamics.step(model, x, np.zeros(4), np.zeros(2), 0)
-    assert r.contact and r.x[lay.p_W][2] == model.gear_h and np.all(r.x[lay.v_W] == 0)
+    assert r.contact and abs(r.x[lay.p_W][2] - model.gear_h) < 1e-12 and np.all(np.abs(r.x[lay.v_W]) < 1e-12)
     # WHEN the rotors spin up past hover THEN it lifts off
     x = r.x
     for k in range(400):

@@ -58,7 +58,7 @@ def test_arming_is_refused_with_a_joint_beyond_its_limit():
     # GIVEN the vehicle upright on its gear, joint 1 resting at 150 deg (its stop, beyond ARM_QMAX = 120 deg)
     g.scheduler.last = _tel_state(0.0, 1.1, (150.0, 0.0))
     # THEN arming is refused, the joint and the limit in the reason
-    assert _arm(g) == (mav.MAV_RESULT_DENIED, PREARM_JOINT, ["Arming denied: joint 1 at 150 deg, beyond +-120 deg"])
+    assert _arm(g) == (mav.MAV_RESULT_DENIED, PREARM_JOINT, ["Arming denied: joint 1 at 150 deg > 120 deg"])
     # AND with the joint back within the limit it arms
     g.scheduler.last = _tel_state(0.0, 1.1, (119.0, -30.0))
     assert _arm(g)[0] == mav.MAV_RESULT_ACCEPTED and g.armed
