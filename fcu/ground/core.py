@@ -216,8 +216,8 @@ class Ground:
 
     def prearm_failure(self) -> tuple[int, str] | None:
         """Why the vehicle may not arm now (PREARM_* code, the STATUSTEXT), or None: a plant paired and heard and,
-        with the safety envelope on, every joint within its command limit (ARM_QMAX), the vehicle upright (tilt
-        within SAF_PREARM_TILT) and standing on its landing gear: no rotor hub, link or end effector on the ground
+        with the safety envelope on, the vehicle upright (tilt within SAF_PREARM_TILT), every joint within its
+        command limit (ARM_QMAX) and standing on its landing gear: no rotor hub, link or end effector on the ground
         (within CONTACT_TOL_M of it, from the measured altitude, attitude and joints and the nominal geometry)."""
         if not self.hil_up or self.hil_lost:
             return PREARM_NO_PLANT, "Arming denied: no plant (HIL link down)"
@@ -226,16 +226,16 @@ class Ground:
         tel = self.scheduler.last
         if tel is None:
             return PREARM_NO_ATTITUDE, "Arming denied: no attitude yet"
+        tilt = math.degrees(tilt_of(tel.quat))
+        limit = self.params.values["SAF_PREARM_TILT"]
+        if tilt > limit:
+            return PREARM_TILT, f"Arming denied: tilt {tilt:.0f} deg > {limit:.0f} deg"
         q = np.asarray(tel.meas.arm[:self.n_links], dtype=float)
         qmax = self.params.values["ARM_QMAX"]
         for i, qi in enumerate(q):
             if not abs(qi) <= qmax + 1e-6:
                 return PREARM_JOINT, (f"Arming denied: joint {i + 1} at {math.degrees(qi):.0f} deg > "
                                       f"{math.degrees(qmax):.0f} deg")
-        tilt = math.degrees(tilt_of(tel.quat))
-        limit = self.params.values["SAF_PREARM_TILT"]
-        if tilt > limit:
-            return PREARM_TILT, f"Arming denied: tilt {tilt:.0f} deg > {limit:.0f} deg"
         z = tel.meas.alt * 1e-3 - hil.HOME_ALT_M
         h = contact.point_heights(self.vehicle, tel.quat, z, q)
         names = contact.point_names(self.n_links)

@@ -2,7 +2,8 @@
 processes) give a physical trajectory, and the plant process's states are the in-process plant core's, bit for bit.
 
 The plant records every step (state and the controls it applied); replaying those controls through
-`plant.process.lockstep.PlantCore` in-process must give the same states (a reset step: the start state again), and
+`plant.process.lockstep.PlantCore` in-process (built as the plant process builds it) must give the same states (a
+reset step: the start state again), and
 the trajectory passes `physical.check_physical` (stops, energy with the motors off, no chatter at rest).
 """
 
@@ -16,9 +17,9 @@ from pymavlink.dialects.v20 import common as mav
 
 from fcu.ground.contract import FORCE_DISARM
 from plant.model import default_model
+from plant.process import cli as pcli
 from plant.process.lockstep import PlantCore
 from plant.process.trajectory import read_trajectory
-from plant.scenarios import PlantScenario
 
 
 def _sim_s(v) -> float:
@@ -34,7 +35,10 @@ def _wait_sim(v, seconds: float) -> None:
 
 def test_forced_disarm_fall_arm_reset_over_the_wire_is_physical_and_the_in_process_plant(procs, tmp_path):
     traj = tmp_path / "traj.npy"
-    pair = procs.pair(plant_args=["--trajectory", str(traj), "--status-s", "0"], fcu_args=["--status-s", "0"])
+    # realism off: wind and drag would do work on a vehicle with its motors off (the energy check needs none)
+    plant_args = ["--realism", "off"]
+    pair = procs.pair(plant_args=[*plant_args, "--trajectory", str(traj), "--status-s", "0"],
+                      fcu_args=["--status-s", "0"])
     try:
         v = procs.vehicle(timeout=60.0)
         # GIVEN the vehicle hovering with the arm out WHEN it is disarmed by force, falls, lies 4 s, is armed
@@ -59,11 +63,15 @@ def test_forced_disarm_fall_arm_reset_over_the_wire_is_physical_and_the_in_proce
     assert len(X) > 3000
     # THEN the plant process's states are the in-process plant core's for the same controls, bit for bit
     x0 = X[0]
-    core = PlantCore(model, x0, PlantScenario("sitl", "wire"))
+    args = pcli.build_parser().parse_args(plant_args)    # the pair's plant: its scenario, realism and seed
+    sc, _ = pcli._scenario(args)
+    core = PlantCore(sc.model(), x0, sc, realism=pcli.realism_from_args(args, pcli.GROUND_TOOL_SCENARIO),
+                     seed=args.seed)
     resets: list[int] = []
     contact = np.zeros(len(X) - 1, dtype=bool)
     for k in range(len(X) - 1):
         assert core.x.tobytes() == X[k].tobytes(), f"step {k} differs"
+        core.measurement()                               # as the process does: the sensors' next sample
         if k > 0 and X[k + 1].tobytes() == x0.tobytes():
             resets.append(k + 1)                         # the reset step: the start state again, time runs on
             core.reset_to_start()
