@@ -56,7 +56,7 @@ class Model:
     gear_h: float                     # m
     gear_w: float = VALUES["gear_w"]          # m
     mu_ground: float = VALUES["mu_ground"]    # -
-    q_stop: float = VALUES["q_stop"]          # rad, every joint's stops at +-q_stop
+    q_stop: float = VALUES["q_stop"]          # rad, every joint's stops at +-q_stop (inf: none)
     # derived
     link_R0: np.ndarray = field(init=False, repr=False)   # (N, 3, 3)
     link_p: np.ndarray = field(init=False, repr=False)    # (N, 3)
@@ -109,9 +109,9 @@ class Model:
         from plant.contact import pack as contact_pack  # here: plant.contact builds on the kernels, they on this
         _finite_positive("gear_w", self.gear_w, allow_zero=True)
         _finite_positive("mu_ground", self.mu_ground, allow_zero=True)
-        _finite_positive("q_stop", self.q_stop)
-        if self.q_stop > math.pi:
-            raise ValueError(f"q_stop must be at most pi rad (a stop beyond it is no stop), got {self.q_stop!r}")
+        if not (0.0 < self.q_stop <= math.pi or self.q_stop == math.inf):
+            raise ValueError(f"q_stop must be in (0, pi] rad, or inf for joints without stops (to validate the free "
+                             f"dynamics), got {self.q_stop!r}")
         n = lm.size
         R0 = np.empty((n, 3, 3))
         p = np.zeros((n, 3))

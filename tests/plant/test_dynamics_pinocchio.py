@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 import pinref
@@ -95,8 +97,10 @@ def _free_run(model: Model, rng: np.random.Generator, seconds: float, dt_us: int
     return xs
 
 
-def test_energy_is_conserved_with_gravity(model: Model, rng: np.random.Generator) -> None:
-    # GIVEN random body and joint rates up to 2 rad/s, gravity on, zero inputs, no ground
+def test_energy_is_conserved_with_gravity(rng: np.random.Generator) -> None:
+    # GIVEN random body and joint rates up to 2 rad/s, gravity on, zero inputs, no ground, no joint stops (the free
+    # dynamics: a stop is an inelastic impact)
+    model = Model.build(q_stop=math.inf)
     pm, pd = pinref.build(model)
     drift = {}
     for dt_us in (2500, 1250):
@@ -124,8 +128,9 @@ def test_momentum_is_conserved_without_gravity(rng: np.random.Generator) -> None
     assert worst <= 1e-8, f"momentum drift {worst:.3e}"
 
 
-def test_rk4_agrees_with_dop853(model: Model, rng: np.random.Generator) -> None:
-    # GIVEN a tumbling vehicle with rotors spinning and the arm driven
+def test_rk4_agrees_with_dop853(rng: np.random.Generator) -> None:
+    # GIVEN a tumbling vehicle with rotors spinning and the arm driven (free dynamics: no joint stops)
+    model = Model.build(q_stop=math.inf)
     lay = Layout(model.n_links)
     x0 = np.zeros(lay.size)
     x0[lay.p_W] = [0, 0, 50.0]
