@@ -39,6 +39,7 @@ LOST_TILT_ERR_S = 1.0            # s: ... stays above LOST_TILT_ERR_DEG for more
 LOST_TILT_DEG = 60.0             # deg: the tilt (body z against world z) passes this at any step;
 #: the body touches the ground (its altitude at or below the ground height the caller gives: the landing gear's,
 #: where the plant's ground contact holds it); or any value goes non-finite.
+GROUND_TOL_M = 1e-6              # m: a base within this above its ground height is on the ground
 
 
 def scores(euler: np.ndarray, cmd: np.ndarray, q: np.ndarray, q_cmd: np.ndarray, dt_s: float = DT_S, *,
@@ -156,8 +157,9 @@ def lost(euler: np.ndarray, cmd_filtered: np.ndarray, dt_s: float = DT_S, *, alt
                           f"(at t = {t[k]:.4f} s; max {err.max():.0f} deg)"))
     if altitude is not None and ground_m is not None:
         alt = np.asarray(altitude, dtype=float)
-        up = _first(alt > ground_m)
-        if up is not None and (k := _first((alt <= ground_m) & (np.arange(alt.size) > up))) is not None:
+        low = ground_m + GROUND_TOL_M             # the contact's projection leaves a resting base within 1e-12 m
+        up = _first(alt > low)
+        if up is not None and (k := _first((alt <= low) & (np.arange(alt.size) > up))) is not None:
             events.append((k, f"the body touched the ground at t = {t[k]:.4f} s"))
     return min(events)[1] if events else None
 
