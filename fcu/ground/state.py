@@ -15,7 +15,10 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from fcu.ground.contract import (
+    CONTACT_TOL_M,
     MAIN_STABILIZED,
+    PREARM_CONTACT,
+    PREARM_JOINT,
     PREARM_NO_ATTITUDE,
     PREARM_NO_PLANT,
     PREARM_TILT,
@@ -26,7 +29,10 @@ from fcu.ground.contract import (
 )
 from fcu.ground.params import ParamStore
 from fcu.ground.streams import StreamScheduler
+from plant import contact
 from plant.frames import euler_from_quat, quat_from_euler
+from plant.hil import contract as hil
+from plant.model import Model, default_model
 
 
 @dataclass
@@ -58,6 +64,7 @@ class VehicleState:
     sub_mode: int = 0
     scenario_running: bool = False
     params: ParamStore = field(default_factory=ParamStore)
+    vehicle: Model = field(default_factory=default_model)   # the nominal geometry the pre-arm contact check uses
     counters: Counters = field(default_factory=Counters)
     q_target_ned: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
     thrust: float | None = None
@@ -114,7 +121,9 @@ class VehicleState:
 
     def prearm_failure(self) -> tuple[int, str] | None:
         """Why the vehicle may not arm now (PREARM_* code, the STATUSTEXT), or None: a plant paired and heard and,
-        with the safety envelope on, the vehicle upright (tilt within SAF_PREARM_TILT)."""
+        with the safety envelope on, the vehicle upright (tilt within SAF_PREARM_TILT), every joint within its
+        command limit (ARM_QMAX) and standing on its landing gear: no rotor hub, link or end effector on the ground
+        (within CONTACT_TOL_M of it, from the measured altitude, attitude and joints and the nominal geometry)."""
         if not self.hil_up or self.hil_lost:
             return PREARM_NO_PLANT, "Arming denied: no plant (HIL link down)"
         if self.params.values["SAF_EN"] < 0.5:
@@ -126,6 +135,18 @@ class VehicleState:
         limit = self.params.values["SAF_PREARM_TILT"]
         if tilt > limit:
             return PREARM_TILT, f"Arming denied: tilt {tilt:.0f} deg > {limit:.0f} deg"
+        q = np.asarray(tel.meas.arm[:self.n_links], dtype=float)
+        qmax = self.params.values["ARM_QMAX"]
+        for i, qi in enumerate(q):
+            if not abs(qi) <= qmax + 1e-6:
+                return PREARM_JOINT, (f"Arming denied: joint {i + 1} at {math.degrees(qi):.0f} deg > "
+                                      f"{math.degrees(qmax):.0f} deg")
+        z = tel.meas.alt * 1e-3 - hil.HOME_ALT_M
+        h = contact.point_heights(self.vehicle, tel.quat, z, q)
+        names = contact.point_names(self.n_links)
+        for j in range(4, len(names)):              # the feet are what it stands on
+            if h[j] <= CONTACT_TOL_M:
+                return PREARM_CONTACT, f"Arming denied: {names[j]} on the ground"
         return None
 
     # -- changes --
