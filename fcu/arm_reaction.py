@@ -1,7 +1,7 @@
 """The arm's push on the vehicle, from the nominal model: what the position loop feeds forward while the arm moves.
 
 A moving arm shifts the centre of mass and pushes on the body; PX4's position loop sees that as a disturbance and
-corrects it after the fact. The fcu's nominal articulated-body model (`plant.kernels.ab_kernel`, Eqs. 2.19-2.37)
+corrects it after the fact. The fcu's nominal articulated-body model (`plant.ab.ab_kernel`, Eqs. 2.19-2.37)
 at the measured joints and torques predicts the body origin's acceleration under a given body wrench; the point
 mass the position loop assumes predicts F / m_total. Their difference is the arm's reaction (body frame), which
 the position loop subtracts from its acceleration setpoint so that the vehicle, not the system's centre of mass,
@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from plant.kernels import ab_kernel
+from plant.ab import ab_kernel
 
 
 @njit(cache=True)

@@ -8,7 +8,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MAX_LINES = 450
 #: Allowed to be longer: the articulated-body recursion reads as one derivation; the scenario-file reader is
 #: rewritten by the sweeps work.
-EXCEPTIONS = {"plant/kernels.py", "plant/scenario_file.py"}
+EXCEPTIONS = {"plant/scenario_file.py"}
 #: Being split on another branch (the control laws into files named after what they are): remove at that merge.
 SPLIT_ELSEWHERE = {"fcu/kernels.py", "fcu/robust.py"}
 

@@ -2,7 +2,7 @@
 processes) give a physical trajectory, and the plant process's states are the in-process plant core's, bit for bit.
 
 The plant records every step (state and the controls it applied); replaying those controls through
-`plant.process.lockstep.PlantCore` in-process (built as the plant process builds it) must give the same states (a
+`plant.sim.lockstep.PlantCore` in-process (built as the plant process builds it) must give the same states (a
 reset step: the start state again), and
 the trajectory passes `physical.check_physical` (stops, energy with the motors off, no chatter at rest).
 """
@@ -13,13 +13,13 @@ import time
 
 import numpy as np
 from physical import check_physical
-from plant.process.lockstep import PlantCore
-from plant.process.trajectory import read_trajectory
 from pymavlink.dialects.v20 import common as mav
 
 from fcu.ground.contract import FORCE_DISARM
 from plant.model import default_model
 from plant.process import cli as pcli
+from plant.sim.lockstep import PlantCore
+from plant.sim.trajectory import read_trajectory
 
 
 def _sim_s(v) -> float:

@@ -41,7 +41,7 @@ def test_no_sequence_gives_a_non_physical_state(seq):
 
 
 def test_the_issue_sequence_lies_still_and_refuses_to_arm_on_its_stop():
-    # GIVEN the issue's flight: joint targets, a forced disarm at 10 m, the fall, 4 s on the ground, an arming
+    # GIVEN the reported crash: joint targets, a forced disarm at 10 m, the fall, 4 s on the ground, an arming
     s = Session(10.0).run([("fly", 2.0, 0.0, 0.0, 90.0, -60.0), ("disarm",), ("wait", 5.0), ("arm",),
                            ("wait", 2.0)])
     f = check_physical(s.model, np.array(s.X), np.array(s.armed_rows), np.array(s.contact_rows), s.resets)

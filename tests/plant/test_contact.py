@@ -13,7 +13,7 @@ import numpy as np
 import pinref
 import pytest
 
-from plant import contact, dynamics
+from plant import contact, contact_solve, dynamics
 from plant.frames import R_from_quat, quat_from_euler
 from plant.model import Model
 from plant.state import Layout, initial_state
@@ -143,6 +143,6 @@ def test_a_step_that_meets_neither_ground_nor_stop_is_untouched(model: Model, rn
         x[lay.v_W] = rng.uniform(-5, 5, 3)
         before = x.copy()
         # THEN the contact pass reports nothing and changes not a bit
-        assert contact.resolve(model.inertia6, model.link_R0, model.link_p, np.zeros((6, 6)), model.g, True,
+        assert contact_solve.resolve(model.inertia6, model.link_R0, model.link_p, np.zeros((6, 6)), model.g, True,
                                model.contact, x) == 0
         assert x.tobytes() == before.tobytes()

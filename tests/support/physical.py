@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 import pinref
-from plant.process.lockstep import PlantCore
 
 from fcu import controller as ctl
 from fcu.ground.core import Ground
@@ -20,6 +19,7 @@ from fcu.params import gains_from_params
 from fcu.target import Target
 from plant.model import Model, default_model
 from plant.scenarios import PlantScenario
+from plant.sim.lockstep import PlantCore
 from plant.state import Layout, initial_state
 
 DT = 0.0025
