@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from plant.contact_layout import pack as contact_pack
 from plant.params import VALUES
 
 #: Constant part of 1R0 (Eq. 2.14): 1R0 = C(q1) @ P_ARM. Maps body coordinates into link-1 coordinates at q1 = 0.
@@ -106,7 +107,6 @@ class Model:
         for name in ("b", "d", "K_d", "I_r", "k_i", "wn_arm", "zeta_arm", "omega_max", "tau_max", "gear_h"):
             _finite_positive(name, getattr(self, name))
         _finite_positive("g", self.g, allow_zero=True)
-        from plant.contact import pack as contact_pack  # here: plant.contact builds on plant.state, which on this
         _finite_positive("gear_w", self.gear_w, allow_zero=True)
         _finite_positive("mu_ground", self.mu_ground, allow_zero=True)
         if not (0.0 < self.q_stop <= math.pi or self.q_stop == math.inf):
