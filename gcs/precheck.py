@@ -159,8 +159,9 @@ CHECKED = ("demo", "case", "run", "sitl", "reproduce")
 def check(argv: list[str]) -> str | None:
     """The one-line refusal of a command line these checks can judge without the numerical stack, or None.
 
-    None also when the line is not certain to be read right here (an unknown option, --help): the command then
-    parses and checks it itself.
+    An unknown option or argument is refused in the command's parser's words (the light parser has every option
+    the command declares; a test checks both ways). None when the line is not certain to be read right here
+    (--help, a value the light parser cannot judge): the command then parses and checks it itself.
     """
     if not argv or argv[0] not in CHECKED or any(a in ("-h", "--help", "--version") for a in argv):
         return None
@@ -172,8 +173,14 @@ def check(argv: list[str]) -> str | None:
         return f"gcs {command}: {exc} (see `gcs {command} --help`)" if typed else None
     except (_Unsure, SystemExit, ValueError, TypeError):
         return None
-    if rest:
-        return None
+    if rest:                                     # the light parser has every option of the command (tested)
+        flags = [o for a in _parser(command)._actions for o in a.option_strings if o.startswith("--")]
+        bad = next((e.split("=")[0] for e in rest if e.startswith("-")), None)
+        if any(e.startswith("--") and any(f.startswith(e.split("=")[0]) for f in flags) for e in rest):
+            return None                          # an abbreviation, which the command's parser takes
+        hint = did_you_mean(bad, [*flags, "--help"]) if bad is not None else ""
+        return (f"gcs {command}: unrecognized arguments: {' '.join(rest)}" + (f"; {hint}" if hint else "")
+                + f" (see `gcs {command} --help`)")
     why = None
     if command in ("run", "case"):
         why = scenario_message(args.file)

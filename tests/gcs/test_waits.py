@@ -115,9 +115,19 @@ def test_good_or_uncertain_lines_are_left_to_the_command(tmp_path):
     f = tmp_path / "mine.toml"
     f.write_text("")
     for argv in (["run", "5"], ["run", str(f), "--sample", "3"], ["case", "case5"], ["reproduce", "--cases", "1-7"],
-                 ["run", "9", "--help"], ["run", "9", "--frobnicate"], ["case", "--controler", "robust", "9"],
-                 ["watch"], []):
+                 ["run", "9", "--help"], ["run", "9", "--dur", "3"], ["watch"], []):
         assert precheck.check(argv) is None, argv
+
+
+@pytest.mark.parametrize("argv", [["run", "5", "--frobnicate"], ["case", "--controler", "robust", "5"],
+                                  ["run", "5", "extra"], ["demo", "--sped", "4"], ["reproduce", "--cazes", "1"]])
+def test_an_unknown_option_is_refused_in_the_parsers_own_words(argv, capsys):
+    from gcs import cli
+    # GIVEN an option or argument the command does not have; WHEN the full command line parser reads it
+    assert cli.main(argv) == 2
+    said = capsys.readouterr().err.strip()
+    # THEN the check without the numerical stack says exactly that (did-you-mean included)
+    assert precheck.check(argv) == said
 
 
 def test_the_light_parser_reads_each_option_as_the_command_declares_it():
@@ -126,6 +136,8 @@ def test_the_light_parser_reads_each_option_as_the_command_declares_it():
         real = cli.build_parser([command])._subparsers._group_actions[0].choices[command]
         takes = {o: a.nargs != 0 for a in real._actions for o in a.option_strings}
         light = precheck._parser(command)
+        # every option of the command is the light parser's too (so an unknown one is known to be unknown)
+        assert {o for a in light._actions for o in a.option_strings} == set(takes) - {"-h", "--help"}, command
         types = {o: a.type for a in real._actions for o in a.option_strings}
         for a in light._actions:
             for o in a.option_strings:
@@ -158,7 +170,8 @@ def test_refusals_come_before_the_numerical_stack(tmp_path):
         for argv in (["demo", "--api-port", str(port)], ["case", "5", "--hil-port", str(port)],
                      ["sitl", "--gcs-port", str(port)], ["run", "9"], ["demo", "--speed", "fast"],
                      ["case", str(tmp_path / "missing.toml")],
-                     ["reproduce", "--cases", "1,paylod"]):
+                     ["reproduce", "--cases", "1,paylod"], ["run", "5", "--bogus"],
+                     ["case", "5", "--controler", "robust"]):
             # WHEN `gcs ARGV` runs in a fresh interpreter
             t0 = time.monotonic()
             r = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=60,
