@@ -19,7 +19,7 @@ DT_US = 1000
 
 def test_the_arms_reaction_is_what_keeps_the_centre_of_mass_still() -> None:
     # GIVEN the vehicle in free space (g = 0, rotors off), the arm swung by sinusoidal joint torques (tens of degrees)
-    model = Model.build(g=0.0)
+    model = Model.build(g=0.0, q_stop=math.inf)                # free joints: no stop within the swing
     n = model.n_links
     x = initial_state(model, altitude=50.0)
     x[X.OMEGA + X.OMEGA_N * n:X.OMEGA + X.OMEGA_N * n + 4] = 0.0
