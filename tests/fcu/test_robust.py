@@ -274,8 +274,8 @@ def test_robust_flies_every_named_scenario_without_the_envelope():
         p = sc.params("robust")
         assert p["CTL_MODE"] == 1.0 and p["NN_ENABLE"] == 0.0 and p["SAF_EN"] == 0.0, name
         assert p["ALT_HOLD"] == (1.0 if sc.alt_hold else 0.0), name
-    with pytest.raises(ValueError, match="flown with"):
-        fscen.get("1").params("adaptive")
+    # any controller flies any file: one the file does not list with the file's common [params]
+    assert fscen.get("1").params("adaptive")["NN_ENABLE"] == 1.0
     # the one place a controller is selected: the thesis' two fly CTL_MODE 0, robust 1 (the NN off)
     assert fscen.controller_params("robust") == {"NN_ENABLE": 0.0, "CTL_MODE": 1.0}
     assert fscen.controller_params("adaptive") == {"NN_ENABLE": 1.0, "CTL_MODE": 0.0}
