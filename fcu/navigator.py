@@ -91,11 +91,8 @@ NO = NAV_OUT.enum("NO")
 
 def gains(**overrides: float) -> np.ndarray:
     """The parameter vector: PX4's defaults with `overrides` (names of `NAV_GAINS`, SI units)."""
-    unknown = set(overrides) - set(DEFAULTS)
-    if unknown:
-        raise ValueError(f"unknown navigator parameters {sorted(unknown)}; known: {sorted(DEFAULTS)}")
     values: dict[str, object] = {**DEFAULTS, **overrides}
-    return NAV_GAINS.pack(2, **values)
+    return NAV_GAINS.pack(2, **values)             # an unknown name: the layout's ValueError names it and the fields
 
 
 def start(home: np.ndarray, home_yaw: float = 0.0, mode: int = NAV_STAB) -> np.ndarray:

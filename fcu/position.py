@@ -72,11 +72,8 @@ PO = POS_OUT.enum("PO")
 
 def gains(**overrides: float) -> np.ndarray:
     """The gain vector: PX4's defaults with `overrides` (names of `POS_GAINS`, SI units)."""
-    unknown = set(overrides) - set(DEFAULTS)
-    if unknown:
-        raise ValueError(f"unknown position gains {sorted(unknown)}; known: {sorted(DEFAULTS)}")
     values: dict[str, object] = {**DEFAULTS, **overrides}
-    return POS_GAINS.pack(2, **values)
+    return POS_GAINS.pack(2, **values)             # an unknown name: the layout's ValueError names it and the fields
 
 
 @njit(cache=True)
