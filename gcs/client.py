@@ -187,7 +187,7 @@ class Vehicle:
             while len(got) < len(values) and time.monotonic() < end:
                 for m in self.poll(min(0.05, max(0.0, end - time.monotonic()))):
                     if m.get_type() == "PARAM_VALUE" and (name := _text(m.param_id)) in values:
-                        got[name] = float(m.param_value)
+                        got[name] = _value(m)
         self.poll(0.05)                              # a refusal's STATUSTEXT comes with its echo: any straggler
         missing = [n for n in values if n not in got]
         if missing:

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
+from fcu.ground import reports
 from gcs.client import Vehicle, quat_ned
 
 OTHER_COMPONENTS = (2, 25, 100, 154, 190, 200, 250, 255)
@@ -196,7 +197,7 @@ def test_sys_status_claims_what_the_vehicle_has(pair, v):
     assert st.onboard_control_sensors_health & mav.MAV_SYS_STATUS_PREARM_CHECK
 
 
-def test_a_failing_reply_builder_is_counted_answered_failed_and_the_vehicle_flies_on(procs):
+def test_a_failing_reply_builder_is_counted_answered_failed_and_the_vehicle_flies_on(procs, monkeypatch):
     """The class of defect 1: an exception while building an answer must not end the fcu or stall the lockstep."""
     from fcu.process.cli import FcuProcess, build_parser
 
@@ -207,10 +208,10 @@ def test_a_failing_reply_builder_is_counted_answered_failed_and_the_vehicle_flie
                                           "--api-remote", str(procs.api_remote), "--status-s", "0"])
         fcu = FcuProcess(args)
 
-        def broken() -> object:
+        def broken(sysid: int) -> object:
             raise RuntimeError("injected: AUTOPILOT_VERSION cannot be built")
 
-        fcu.ground.autopilot_version = broken                   # GIVEN a reply builder that raises
+        monkeypatch.setattr(reports, "autopilot_version", broken)   # GIVEN a reply builder that raises
         runner = threading.Thread(target=fcu.run, daemon=True)
         runner.start()
         try:
@@ -241,7 +242,7 @@ def test_a_failing_reply_builder_is_counted_answered_failed_and_the_vehicle_flie
         procs.stop_all()
 
 
-def test_a_failing_stream_builder_is_counted_and_the_lockstep_goes_on(procs):
+def test_a_failing_stream_builder_is_counted_and_the_lockstep_goes_on(procs, monkeypatch):
     """The class of defect 1, on the telemetry side: a stream message that raises while built or packed."""
     from fcu.process.cli import FcuProcess, build_parser
 
@@ -251,8 +252,9 @@ def test_a_failing_stream_builder_is_counted_and_the_lockstep_goes_on(procs):
                                           "--gcs-remote", str(procs.gcs_remote), "--api-port", str(procs.api),
                                           "--api-remote", str(procs.api_remote), "--status-s", "0"])
         fcu = FcuProcess(args)
-        real = fcu.ground.sys_status
-        fcu.ground.sys_status = lambda tel: mav.MAVLink_sys_status_message(0, 0, 0, 1 << 40, *([0] * 12))   # GIVEN
+        real = reports.sys_status
+        monkeypatch.setattr(reports, "sys_status",                                                   # GIVEN
+                            lambda g, tel: mav.MAVLink_sys_status_message(0, 0, 0, 1 << 40, *([0] * 12)))
         runner = threading.Thread(target=fcu.run, daemon=True)
         runner.start()
         try:
@@ -265,7 +267,7 @@ def test_a_failing_stream_builder_is_counted_and_the_lockstep_goes_on(procs):
                     pass
                 # THEN the lockstep went on, the error was counted and said once, the other streams flow
                 assert runner.is_alive() and fcu.contract_errors.get("packing SYS_STATUS: error", 0) >= 2
-                fcu.ground.sys_status = real
+                monkeypatch.setattr(reports, "sys_status", real)
                 assert veh.wait_for(lambda m: m.get_type() == "SYS_STATUS", 3.0) is not None
         finally:
             fcu.stop.requested = True
