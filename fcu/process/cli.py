@@ -260,10 +260,10 @@ class FcuProcess:
     def _on_rate(self, t_us: int, text: str, now: float) -> None:
         """Simulated time fell behind the requested speed, or is back: said here and on every ground link."""
         self.rate_events.append({"t_s": t_us * 1e-6, "text": text})
+        self.log(f"t={t_us * 1e-6:.1f} s: {text}")  # the console first: a tool that hears the text finds the line
         self._announce(text, mavlink2.MAV_SEVERITY_WARNING if self.rate.slow else mavlink2.MAV_SEVERITY_NOTICE, now)
         if self.ground.events and self.ground.events[-1] == text:
             self.ground.events.pop()             # logged here, with the time, not again by the ground poll
-        self.log(f"t={t_us * 1e-6:.1f} s: {text}")
 
     def _on_tilt_limited(self, target: ctl.Target) -> None:
         """The safety envelope flies this target at SAF_TILT_MAX: said once per target."""

@@ -59,7 +59,7 @@ class Link:
                 raise PortInUse(f"udp {bind[0]}:{bind[1]} ({what}) is already in use by another process: "
                                 f"stop it, or pick another port (or --instance N)") from None
             raise PortInUse(f"cannot bind udp {bind[0]}:{bind[1]} ({what}): {exc.strerror}") from None
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)   # 4 MiB: a burst of ground traffic waits
         self.address: Address = self.sock.getsockname()
         self.mav = mav_link(system, component)
         self.counters = LinkCounters()
